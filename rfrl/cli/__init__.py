@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from collections.abc import Sequence
 
 from rfrl import __version__
-from rfrl.cli import plugins, render, reproduce, train
 
 __all__ = ["main"]
 
-_COMMANDS = {"train": train, "reproduce": reproduce, "render": render, "plugins": plugins}
+#: Subcommands, each a module ``rfrl.cli.NAME`` with ``add_parser(sub)`` and ``run(args)``.
+COMMAND_NAMES: tuple[str, ...] = ("train", "reproduce", "render", "plugins")
+_COMMANDS = {name: importlib.import_module(f"rfrl.cli.{name}") for name in COMMAND_NAMES}
 
 
 def build_parser() -> argparse.ArgumentParser:
