@@ -10,7 +10,7 @@ from typing import Any
 
 from rfrl.experiment import RunSpec, run_batch
 from rfrl.methods import METHODS
-from rfrl.registry import ENV_GROUP, load, names
+from rfrl.registry import ENV_GROUP, load, names, register
 from rfrl.stats import summarize
 
 __all__ = ["CONVERGENCE", "METRICS", "add_parser", "run", "summarize_runs"]
@@ -51,7 +51,11 @@ def _positive(text: str) -> int:
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("train", help="train the methods on an env and print a table")
-    p.add_argument("env", help="a registered env (maze-4x4, maze-11x11, ...) or a maze layout .txt file")
+    p.add_argument(
+        "env",
+        help="a registered env (maze-4x4, maze-11x11, ...), a maze layout .txt file, or gym:ENV_ID "
+        "for a Gymnasium env with discrete actions (needs --failure-reward or --failure-on-terminate)",
+    )
     p.add_argument("--method", default="all", choices=[*METHODS, "all"], help="method to train (default: all four)")
     p.add_argument("--seeds", type=_positive, default=10, help="runs per method (default 10)")
     p.add_argument("--seed", type=int, default=0, help="first seed (runs use seed, seed+1, ...)")
@@ -60,9 +64,15 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--episodes", type=_positive, default=1000, help="episode budget of a run (default 1000)")
     p.add_argument("--slip", type=_probability, default=0.0, help="slip probability (0.2 = the paper's 0.8/0.1/0.1)")
     p.add_argument("--epsilon", type=_probability, default=0.1, help="exploration rate (default 0.1)")
-    p.add_argument("--alpha", type=float, default=0.5, help="learning rate (default 0.5)")
+    p.add_argument("--alpha", type=float, default=None, help="learning rate (default: the env's, 0.5 for the mazes)")
     p.add_argument("--gamma", type=_probability, default=0.9, help="discount (default 0.9)")
     p.add_argument("--converge-k", type=_positive, default=5, help="consecutive greedy successes that define convergence")
+    gym = p.add_argument_group("Gymnasium envs (gym:ENV_ID)")
+    gym.add_argument("--env-kwargs", default=None, metavar="JSON", help='keyword arguments of gymnasium.make, e.g. \'{"is_slippery": false}\'')
+    rule = gym.add_mutually_exclusive_group()
+    rule.add_argument("--failure-reward", type=float, default=None, metavar="R", help="a step with reward R is a failure (the paper's Eq. 2)")
+    rule.add_argument("--failure-on-terminate", action="store_true", help="a termination without a positive reward is a failure")
+    gym.add_argument("--layout-seed", type=int, default=None, help="reseed every reset with this (MiniGrid: default 0, one layout)")
     p.add_argument("--json", action="store_true", help="print one JSON document on stdout instead of a table")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
@@ -114,21 +124,62 @@ def format_table(document: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _gym_factory(args: argparse.Namespace, methods: list[str]) -> Any:
+    """Registers ``gym:ENV_ID`` for this process, with the failure rule of the command line."""
+    from rfrl.envs.gymnasium_env import GYM_PREFIX, gym_env_factory
+
+    env_id = args.env[len(GYM_PREFIX):]
+    if not env_id:
+        raise ValueError("gym: needs a Gymnasium id, e.g. gym:FrozenLake-v1")
+    if args.failure_reward is None and not args.failure_on_terminate:
+        raise ValueError(
+            f"{args.env}: say what a failure is, with --failure-reward R (a step with reward R "
+            "fails) or --failure-on-terminate (a termination without a positive reward fails)"
+        )
+    kwargs = None
+    if args.env_kwargs is not None:
+        try:
+            kwargs = json.loads(args.env_kwargs)
+        except json.JSONDecodeError as err:
+            raise ValueError(f"--env-kwargs is not valid JSON ({err}): {args.env_kwargs!r}") from None
+        if not isinstance(kwargs, dict):
+            raise ValueError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    factory = gym_env_factory(
+        env_id, failure_reward=args.failure_reward, failure_on_terminate=args.failure_on_terminate,
+        env_kwargs=kwargs, layout_seed=args.layout_seed,
+    )
+    recovering = [m for m in methods if METHODS[m].recovers]
+    if recovering and not factory.supports_recovery:
+        raise ValueError(
+            f"{env_id} has no state protocol (get_state/set_state, toy-text or MiniGrid), so "
+            f"multi-state recovery cannot restore it: {', '.join(recovering)} need(s) it; "
+            "train it with --method fp or --method standard"
+        )
+    register(ENV_GROUP, args.env, factory)
+    return factory
+
+
 def run(args: argparse.Namespace) -> int:
     env = args.env
     factory = None
-    if env not in names(ENV_GROUP) and env.endswith(".txt"):
+    methods = list(METHODS) if args.method == "all" else [args.method]
+    if env.startswith("gym:"):
+        factory = _gym_factory(args, methods)
+    elif args.failure_reward is not None or args.failure_on_terminate or args.env_kwargs or args.layout_seed is not None:
+        raise ValueError("--failure-reward, --failure-on-terminate, --env-kwargs and --layout-seed apply to gym:ENV_ID envs only")
+    elif env not in names(ENV_GROUP) and env.endswith(".txt"):
         from rfrl.envs.maze_layout import MazeLayout
 
         MazeLayout.from_file(env)  # a clear error for a missing or malformed file
     else:
         factory = load(ENV_GROUP, env)  # a clear error for an unknown or broken plugin
+    if args.alpha is None:
+        args.alpha = float(getattr(factory, "default_alpha", 0.5))
     if not 0.0 < args.alpha <= 1.0:
         raise ValueError(f"--alpha must lie in (0, 1], got {args.alpha}")
     max_steps = args.max_steps
     if max_steps is None:
         max_steps = int(getattr(factory, "default_max_steps", 200))
-    methods = list(METHODS) if args.method == "all" else [args.method]
     specs = [
         RunSpec(
             method=m, seed=args.seed + i, history_length=args.history_length, max_steps=max_steps,
@@ -153,6 +204,11 @@ def run(args: argparse.Namespace) -> int:
             "converge_k": args.converge_k,
         },
         "convergence": CONVERGENCE.format(k=args.converge_k),
+        **(
+            {"gym": {"failure": factory.failure_rule, "state_protocol": factory.protocol_name,
+                     "env_kwargs": json.loads(args.env_kwargs or "{}")}}
+            if hasattr(factory, "failure_rule") else {}
+        ),
         "wall_seconds": wall,
         "methods": {},
     }

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -59,7 +59,7 @@ class MazeGymEnv(gym.Env):
         (4, -0.02, False)
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(self, layout: str | MazeLayout = "maze-4x4", *, slip: float = 0.0, render_mode: str | None = None) -> None:
         if not 0.0 <= float(slip) <= 1.0:

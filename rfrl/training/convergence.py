@@ -32,6 +32,8 @@ class NominalModel:
             and the two moves it slips into (each with probability ``slip / 2``).
         slip_failure: ``[S, A, 3]`` whether each of those outcomes fails.
         slip_reward: ``[S, A, 3]`` the reward of each outcome.
+        slip: the slip probability built into the env's dynamics (FrozenLake's slippery ice
+            is 2/3); :class:`GreedyPathCheck` uses it for runs that set none of their own.
     """
 
     next_state: torch.Tensor
@@ -43,6 +45,7 @@ class NominalModel:
     slip_next_state: torch.Tensor | None = None
     slip_failure: torch.Tensor | None = None
     slip_reward: torch.Tensor | None = None
+    slip: float = 0.0
 
 
 @numba.njit(cache=True)
@@ -189,6 +192,8 @@ class GreedyPathCheck:
         s, a = model.next_state.shape
         self.num_states, self.num_actions = s, a
         slip = torch.as_tensor(slip, dtype=torch.float64).expand(batch_size).clone()
+        if model.slip > 0:  # the env's own slips
+            slip = torch.where(slip > 0, slip, torch.tensor(model.slip, dtype=torch.float64))
         if (slip > 0).any() and (model.slip_next_state is None or model.slip_reward is None):
             raise ValueError("this env's model has no slip outcomes: it cannot check stochastic runs")
         gamma = torch.as_tensor(gamma, dtype=torch.float64).expand(batch_size).clone()

@@ -31,7 +31,8 @@ def _count(failure, recovered, extra, terminated, done, truncated, step_count, m
         cost = extra[b] + 1
         step_count[b] += cost
         counters[6, b] += cost
-        timeout = step_count[b] >= max_steps[b] and not terminated[b]
+        # the budget ran out, or the env truncated the episode itself (MiniGrid's max_steps)
+        timeout = (step_count[b] >= max_steps[b] or truncated[b]) and not terminated[b]
         if timeout:
             truncated[b] = True
             done[b] = True
