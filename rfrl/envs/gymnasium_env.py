@@ -11,6 +11,7 @@ What rfrl adds is restoring: ``reset(td, set_state=True)`` puts the chosen runs 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any
@@ -42,7 +43,9 @@ def make_wrapped(env_id: str, rule: FailureRule, env_kwargs: dict[str, Any] | No
     except gym.error.Error as err:
         if env_id.startswith("MiniGrid"):
             raise ImportError(f"{env_id} needs MiniGrid: pip install minigrid ({err})") from None
-        raise LookupError(f"unknown Gymnasium env {env_id!r}: {err}") from None
+        close = difflib.get_close_matches(env_id, list(gym.registry), n=3)
+        hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
+        raise LookupError(f"unknown Gymnasium env {env_id!r}{hint} ({err})") from None
     try:
         env = gym.make(dataclasses.replace(spec, max_episode_steps=None), **(env_kwargs or {}))
     except TypeError as err:

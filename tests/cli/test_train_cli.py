@@ -37,6 +37,16 @@ INVOCATIONS: dict[str, list[str]] = {
     "bad_epsilon": ["train", "maze-4x4", "--seeds", "1", "--episodes", "2", "--epsilon", "1.5"],
     "bad_alpha": ["train", "maze-4x4", "--seeds", "1", "--episodes", "2", "--alpha", "0"],
     "bad_layout": ["train", "{bad}", "--seeds", "1", "--episodes", "2"],
+    "gym_json": [
+        "train", "gym:FrozenLake-v1", "--env-kwargs", '{{"is_slippery": false}}', "--failure-on-terminate",
+        "--seeds", "2", "--episodes", "40", "--json",
+    ],
+    "gym_no_rule": ["train", "gym:FrozenLake-v1", "--seeds", "1", "--episodes", "2"],
+    "gym_bad_json": ["train", "gym:FrozenLake-v1", "--failure-on-terminate", "--env-kwargs", "{{oops"],
+    "gym_bad_kwargs": ["train", "gym:FrozenLake-v1", "--failure-on-terminate", "--env-kwargs", '{{"slippery": 1}}'],
+    "gym_unknown": ["train", "gym:FrozenLak-v1", "--failure-on-terminate"],
+    "gym_slip": ["train", "gym:FrozenLake-v1", "--failure-on-terminate", "--slip", "0.2", "--episodes", "2"],
+    "rule_on_maze": ["train", "maze-4x4", "--failure-reward", "-5", "--episodes", "2"],
 }
 
 
@@ -176,6 +186,36 @@ def test_unknown_env(procs) -> None:
     ],
 )
 def test_bad_input(procs, key: str, patterns: tuple[str, ...]) -> None:
+    assert_clean_error(result(procs, key), *patterns)
+
+
+# -- Gymnasium envs -----------------------------------------------------------------------------
+def test_gym_env_json(procs) -> None:
+    proc = result(procs, "gym_json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["env"] == "gym:FrozenLake-v1"
+    assert doc["gym"] == {"failure": "termination without a positive reward", "state_protocol": "toy-text",
+                          "env_kwargs": {"is_slippery": False}}
+    assert doc["config"]["max_steps"] == 100  # FrozenLake's own limit
+    assert list(doc["methods"]) == list(METHODS)
+    for name in ("msr", "rfrl"):
+        assert all(r["budget_recoveries"] == r["budget_failures"] for r in doc["methods"][name]["runs"])
+    assert all(r["budget_failures"] > 0 for r in doc["methods"]["standard"]["runs"])
+
+
+@pytest.mark.parametrize(
+    ("key", "patterns"),
+    [
+        ("gym_no_rule", ("--failure-reward", "--failure-on-terminate")),
+        ("gym_bad_json", ("--env-kwargs", "not valid JSON", "{oops")),
+        ("gym_bad_kwargs", ("--env-kwargs", "slippery")),
+        ("gym_unknown", ("FrozenLak-v1", "FrozenLake-v1")),
+        ("gym_slip", ("--slip", "mazes only")),
+        ("rule_on_maze", ("gym:ENV_ID",)),
+    ],
+)
+def test_gym_bad_input(procs, key: str, patterns: tuple[str, ...]) -> None:
     assert_clean_error(result(procs, key), *patterns)
 
 
