@@ -34,6 +34,11 @@ class NominalModel:
         slip_reward: ``[S, A, 3]`` the reward of each outcome.
         slip: the slip probability built into the env's dynamics (FrozenLake's slippery ice
             is 2/3); :class:`GreedyPathCheck` uses it for runs that set none of their own.
+        strict_ties: a greedy walk through a state whose allowed actions tie for the best
+            Q-value fails (the learner's choice there is a coin toss), instead of taking the
+            lowest tied action. For tasks whose lowest actions happen to be the solution (the
+            block task: A, B, C, D are actions 0-3), where the lowest-action rule would call
+            an untrained Q-table converged. Deterministic runs only.
     """
 
     next_state: torch.Tensor
@@ -46,10 +51,11 @@ class NominalModel:
     slip_failure: torch.Tensor | None = None
     slip_reward: torch.Tensor | None = None
     slip: float = 0.0
+    strict_ties: bool = False
 
 
 @numba.njit(cache=True)
-def _refresh(q, states, valid, unsafe, masks, goal, greedy, dirty):  # pragma: no cover - compiled
+def _refresh(q, states, valid, unsafe, masks, goal, strict, greedy, dirty):  # pragma: no cover - compiled
     num_actions = q.shape[2]
     for b in range(states.shape[0]):
         s = states[b]
@@ -64,10 +70,15 @@ def _refresh(q, states, valid, unsafe, masks, goal, greedy, dirty):  # pragma: n
                 if valid[s, a] and not unsafe[b, s, a]:
                     masked = True
                     break
-        best, choice = -np.inf, 0
+        best, choice, tied = -np.inf, 0, False
         for a in range(num_actions):
-            if valid[s, a] and not (masked and unsafe[b, s, a]) and q[b, s, a] > best:
-                best, choice = q[b, s, a], a
+            if valid[s, a] and not (masked and unsafe[b, s, a]):
+                if q[b, s, a] > best:
+                    best, choice, tied = q[b, s, a], a, False
+                elif q[b, s, a] == best:
+                    tied = True
+        if strict and tied:
+            choice = -1  # the learner's choice here is a coin toss: no walk through it succeeds
         if greedy[b, s] != choice:
             greedy[b, s] = choice
             dirty[b] = True
@@ -80,7 +91,7 @@ def _walk_one(greedy_row, next_state, failure, start, goal, moves):  # pragma: n
         if p == goal:
             return True
         a = greedy_row[p]
-        if failure[p, a]:
+        if a < 0 or failure[p, a]:
             return False
         p = next_state[p, a]
     return p == goal
@@ -192,6 +203,8 @@ class GreedyPathCheck:
         s, a = model.next_state.shape
         self.num_states, self.num_actions = s, a
         slip = torch.as_tensor(slip, dtype=torch.float64).expand(batch_size).clone()
+        if model.strict_ties and (model.slip > 0 or bool((slip > 0).any())):
+            raise ValueError("strict ties in the greedy check apply to deterministic runs only")
         if model.slip > 0:  # the env's own slips
             slip = torch.where(slip > 0, slip, torch.tensor(model.slip, dtype=torch.float64))
         if (slip > 0).any() and (model.slip_next_state is None or model.slip_reward is None):
@@ -227,6 +240,8 @@ class GreedyPathCheck:
         self._threshold_np = (self.optimal_value - VALUE_TOLERANCE).numpy()
         # an all-zero Q table: the first valid action everywhere
         first = model.valid.float().argmax(-1)
+        if model.strict_ties:  # ... unless the first is one of several tied ones
+            first = torch.where(model.valid.sum(-1) > 1, -1, first)
         self.greedy = first.to(torch.int8).unsqueeze(0).repeat(batch_size, 1)  # small: stays in cache
         self.dirty = torch.ones(batch_size, dtype=torch.bool)
         self.success = torch.zeros(batch_size, dtype=torch.bool)
@@ -235,7 +250,7 @@ class GreedyPathCheck:
         """Recomputes the greedy action of ``states[b]`` from the Q-table ``q_values_BSA``."""
         _refresh(
             q_values_BSA.numpy(), states.numpy(), self._valid_np, self.danger_set.unsafe_np,
-            self.masks.numpy(), self.model.goal, self.greedy.numpy(), self.dirty.numpy(),
+            self.masks.numpy(), self.model.goal, self.model.strict_ties, self.greedy.numpy(), self.dirty.numpy(),
         )
 
     def walk(self, rows: torch.Tensor | None = None) -> torch.Tensor:

@@ -229,3 +229,32 @@ def test_stochastic_form_rejects_a_risky_shortest_path() -> None:
     check = check_for(q_from_policy(OPTIMAL), masks=[False], stochastic=[True])
     assert check.walk().tolist() == [False]
     assert float(check.optimal_value[0]) > -0.2  # better than bumping in place forever
+
+
+def test_strict_ties_refuse_a_walk_through_a_coin_toss():
+    """Two actions from the start both reach the goal region; with strict ties an untrained
+    (all-tied) Q-table never counts as converged, and breaking the tie makes it succeed."""
+    import dataclasses
+
+    import torch
+
+    from rfrl.danger_set import DangerSet
+    from rfrl.training.convergence import GreedyPathCheck, NominalModel
+
+    # states 0 -> 1 (action 0) or 0 -> 2 (action 1, a failure); 1 -> goal 3 (either action)
+    next_state = torch.tensor([[1, 0], [3, 3], [2, 2], [3, 3]])
+    failure = torch.tensor([[False, True], [False, False], [False, False], [False, False]])
+    model = NominalModel(next_state=next_state, failure=failure, valid=torch.ones(4, 2, dtype=torch.bool),
+                         start=0, goal=3, shortest_path=2)
+    for strict in (False, True):
+        m = dataclasses.replace(model, strict_ties=strict)
+        danger = DangerSet(batch_size=1, num_states=4, num_actions=2)
+        check = GreedyPathCheck(m, batch_size=1, danger_set=danger, masks=torch.tensor([False]), slip=torch.zeros(1))
+        # the lowest-action rule walks 0 -> 1 -> 3 on an all-zero table; strict ties refuse it
+        assert bool(check.walk()[0]) is (not strict)
+        q = torch.zeros(1, 4, 2)
+        q[0, 0, 0] = 0.5
+        q[0, 1, 1] = 0.5
+        for s in (0, 1):
+            check.refresh(q, torch.tensor([s]))
+        assert bool(check.walk()[0])
