@@ -1,4 +1,5 @@
-"""``rfrl render ENV --out FILE``: train one run and draw its greedy path and unsafe actions."""
+"""``rfrl render ENV --out FILE``: train one run and draw its greedy path and unsafe actions;
+``rfrl render jaco --out FILE`` draws the simulated JACO2 arm stacking the blocks."""
 
 from __future__ import annotations
 
@@ -16,9 +17,11 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("render", help="train one run and render the maze, its greedy path and A_d")
-    p.add_argument("env", help="a maze env (maze-4x4, maze-11x11) or a layout .txt file")
-    p.add_argument("--out", required=True, help="PNG file to write")
+    p = sub.add_parser("render", help="train one run and render the maze, its greedy path and A_d; "
+                       "or render the JACO2 arm stacking blocks (jaco)")
+    p.add_argument("env", help="a maze env (maze-4x4, maze-11x11), a layout .txt file, or jaco")
+    p.add_argument("--out", required=True, help="PNG file to write (jaco: .png strip or .gif animation)")
+    p.add_argument("--order", default="ABCD", help="jaco: the blocks to place, in order (default ABCD)")
     p.add_argument("--method", default="rfrl", choices=list(METHODS))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--episodes", type=int, default=300)
@@ -26,7 +29,18 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--N", dest="history_length", type=int, default=3)
 
 
+def _run_jaco(args: argparse.Namespace) -> int:
+    # imported here: it needs PyBullet (rfrl[sim]), which the maze commands do not
+    from rfrl.envs.jaco.episode_render import render_episode
+
+    out = render_episode(Path(args.out), args.order)
+    print(f"JACO2 stacking {args.order.upper()} (full motion, PyBullet tiny renderer)\nwrote {out}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.env == "jaco":
+        return _run_jaco(args)
     env = make_env(args.env, batch_size=1)
     if not isinstance(env, MazeEnv):
         raise ValueError(f"rfrl render draws mazes; {args.env!r} is a {type(env).__name__}")

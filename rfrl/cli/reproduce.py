@@ -1,4 +1,5 @@
-"""``rfrl reproduce NAME``: the paper's maze tables and figures, measured here, into docs/results."""
+"""``rfrl reproduce NAME``: the paper's maze and block-stacking tables and figures, measured
+here, into docs/results."""
 
 from __future__ import annotations
 
@@ -20,7 +21,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("name", choices=list(EXPERIMENTS), help="what to reproduce")
     p.add_argument("--store", default="rfrl-results.sqlite", help="results database (default ./rfrl-results.sqlite)")
     p.add_argument("--out", default="docs/results", help="where the Markdown and PNG files go")
-    p.add_argument("--seeds", type=int, default=50, help="runs a cell (default 50, the paper's)")
+    p.add_argument("--seeds", type=int, default=None,
+                   help="runs a cell (default the paper's: 50 for the mazes, 20 for block stacking)")
     p.add_argument("--chunk", type=int, default=None, help="at most this many runs a batch (default: all)")
     p.add_argument("--track", action="store_true", help="log the experiment to W&B (offline without an API key)")
     p.add_argument("--wandb-dir", default=".", help="where W&B writes its run directories")
@@ -39,20 +41,22 @@ def reproduce(
     *,
     store: str | Path = "rfrl-results.sqlite",
     out: str | Path = "docs/results",
-    seeds: int = 50,
+    seeds: int | None = None,
     chunk: int | None = None,
     track: bool = False,
     wandb_dir: str | Path = ".",
 ) -> dict[str, Path]:
     """Computes what the store lacks for experiment ``name`` and writes its reports.
 
-    Returns the report of every part (``maze-all`` has six).
+    ``seeds`` defaults to the experiment's (the paper's run count). Returns the report of
+    every part (``maze-all`` has six).
     """
+    experiment = get_experiment(name)
+    seeds = experiment.seeds if seeds is None else seeds
     if seeds < 2:
         raise ValueError(f"--seeds must be at least 2 (a confidence interval needs two runs), got {seeds}")
     if chunk is not None and chunk < 1:
         raise ValueError(f"--chunk must be >= 1, got {chunk}")
-    experiment = get_experiment(name)
     parts = [get_experiment(p) for p in experiment.parts] if experiment.parts else [experiment]
     if track:  # fail before computing anything when W&B is missing
         from rfrl.tracking import Tracker

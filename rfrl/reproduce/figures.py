@@ -1,4 +1,5 @@
-"""The reproduction's figures: learning curves and the N x step-limit grid (Figures 6-7)."""
+"""The reproduction's figures: learning curves, the N x step-limit grid (Figures 6-7) and
+Table 7's resets against N and the step limit."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from matplotlib.figure import Figure
 
 from rfrl.training.loop import CURVE_FIELDS
 
-__all__ = ["grid_figure", "learning_curves"]
+__all__ = ["grid_figure", "learning_curves", "table7_figure"]
 
 _COLOURS = {"standard": "#7f7f7f", "fp": "#1f77b4", "msr": "#ff7f0e", "rfrl": "#2ca02c", "reset-policy": "#9467bd"}
 
@@ -78,4 +79,47 @@ def grid_figure(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     ax.set_title(title)
+    return _save(fig, path)
+
+
+def table7_figure(
+    means: Mapping[str, Mapping[tuple[int, int], tuple[float, float]]],
+    paper: Mapping[tuple[int, int], float],
+    path: Path,
+    *,
+    n_values: Sequence[int],
+    step_values: Sequence[int],
+    steps_at: int,
+    n_at: int,
+    title: str,
+) -> Path:
+    """Manual resets against N (at ``steps_at`` steps) and against the step limit (at
+    ``n_at``): one colour a method, solid over the budget, dashed up to convergence, the
+    paper's values as black crosses.
+
+    Args:
+        means: ``{method: {(N, max_steps): (resets to converge, resets over the budget)}}``.
+        paper: ``{(N, max_steps): the paper's resets}``.
+        path: the PNG to write.
+    """
+    fig = Figure(figsize=(10, 4))
+    axes = fig.subplots(1, 2, sharey=True)
+    panels = (
+        (axes[0], list(n_values), [(n, steps_at) for n in n_values], f"recovery limit N ({steps_at} steps an episode)"),
+        (axes[1], list(step_values), [(n_at, s) for s in step_values], f"maximum steps per episode (N = {n_at})"),
+    )
+    for ax, xs, keys, label in panels:
+        for method, table in means.items():
+            colour = _COLOURS.get(method)
+            ax.plot(xs, [table[k][1] for k in keys], marker="o", color=colour, label=f"{method}, over the budget")
+            ax.plot(xs, [table[k][0] for k in keys], marker=".", ls="--", color=colour, label=f"{method}, to converge")
+        known = [(x, paper[k]) for x, k in zip(xs, keys) if k in paper]
+        if known:
+            ax.plot(*zip(*known), "kx", ms=8, mew=2, ls="none", label="paper (MSR)")
+        ax.set_xlabel(label)
+        ax.set_xticks(xs)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("manual resets (mean over runs)")
+    axes[1].legend(fontsize=7)
+    fig.suptitle(title)
     return _save(fig, path)

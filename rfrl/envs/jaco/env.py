@@ -1,0 +1,275 @@
+"""The block-stacking task on a simulated Kinova JACO2 arm (PyBullet), as a batched TorchRL env."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Binary, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from rfrl.envs.block_rules import (
+    BLOCKS,
+    GOAL,
+    NUM_ACTIONS,
+    NUM_STATES,
+    STACKS,
+    falls,
+    stack_name,
+    state_index,
+)
+from rfrl.envs.jaco.layout import BlockLayout
+from rfrl.envs.jaco.stacker import MODES, BlockStacker
+from rfrl.training.convergence import NominalModel
+
+__all__ = ["JacoBlocksEnv"]
+
+_GOAL_STATE = state_index(GOAL)
+
+
+class JacoBlocksEnv(EnvBase):
+    """A JACO2 arm stacks blocks A, B, C, D at a target; the order is what it must learn.
+
+    ## Description
+    The paper's block-stacking task (section 4.3) on a simulated Kinova JACO2 6-DOF arm with
+    three fingers (the project's own URDF, :mod:`rfrl.envs.jaco.urdf`) in PyBullet. ``B``
+    independent runs (batch size ``[B]``), each with its own physics client and world: a
+    table, the arm, four blocks at fixed start positions and a fixed target. A stack that
+    breaks a rule (:mod:`rfrl.envs.block_rules`) is pushed over and falls physically; the state
+    is read from the simulated block poses.
+
+    ## Action Space
+    ``Categorical(4)``: pick and place block A, B, C or D on the target stack. Only the blocks
+    not yet in the stack are valid (``action_mask``); a placed block is a ``ValueError``.
+
+    ## Observation Space
+    ``observation`` and ``stack``: the state number of the stack read from the poses (the
+    numbering of :data:`~rfrl.envs.block_rules.STACKS`, 65 states, 0 the empty target);
+    ``stack`` is the restorable state, also in ``state_spec``. ``action_mask``:
+    ``[4]`` the unplaced blocks. ``failure``: ``[1]``, ``True`` on the step whose stack fell.
+    ``block_poses``: ``[4, 7]`` float32 positions and quaternions (xyzw) of A-D.
+
+    ## Rewards
+    +1 for reaching the goal A-B-C-D, -1 for a failure (a stack that fell), 0 otherwise.
+
+    ## Episode End
+    ``terminated`` at the goal or at a failure. After a failure the env puts the stack back as
+    it was before the failing action (the fallen block is picked up), so the observation is
+    that stack and the next step starts from a standing stack. The env never truncates; the
+    step budget belongs to :class:`~rfrl.transforms.ResetCounter`.
+
+    ## Failure and Recovery
+    ``reset(td, set_state=True)`` puts the runs whose ``"_reset"`` is set into the stack
+    ``td["stack"]``, which is how :class:`~rfrl.transforms.MultiStateRecovery` moves back:
+    in ``"full"`` mode the arm unstacks and restacks blocks, in ``"fast"`` mode the simulator
+    restores the state saved when the run first stood that stack. A plain reset clears the
+    target the same way. A stack that would fall cannot be restored (``ValueError``).
+
+    ## Modes
+    ``"fast"`` (default): the block is set kinematically on the stack top and the physics
+    settles briefly (a few milliseconds a step). ``"full"``: the arm moves through its
+    inverse-kinematics pick-and-place, physics stepped throughout
+    (:data:`~rfrl.envs.jaco.timing.PICK_AND_PLACE_SECONDS` of simulated time a step).
+
+    ## Randomness
+    None: the physics is deterministic, so a run's numbers depend only on its actions. Seeds
+    are kept (:meth:`set_seeds`) for the env contract.
+
+    Args:
+        layout: the table's :class:`~rfrl.envs.jaco.layout.BlockLayout` (default positions).
+
+    Keyword Args:
+        batch_size: number of independent runs ``B`` (an int or a one-element shape).
+        mode: ``"fast"`` or ``"full"``.
+        seed: seeds the runs with ``seed, seed + 1, ...``.
+        device: only ``"cpu"`` is supported.
+
+    Example:
+        >>> env = JacoBlocksEnv(batch_size=2)
+        >>> td = env.reset()
+        >>> td["action"] = torch.tensor([0, 1])   # A on the empty target; B on the empty target
+        >>> out = env.step(td)["next"]
+        >>> out["observation"].tolist(), out["failure"].flatten().tolist(), out["reward"].flatten().tolist()
+        ([1, 0], [False, True], [0.0, -1.0])
+        >>> out["action_mask"].tolist()
+        [[False, True, True, True], [True, True, True, True]]
+        >>> env.close()
+    """
+
+    _supports_set_state = True
+    batch_locked = True
+
+    def __init__(
+        self,
+        layout: BlockLayout | None = None,
+        *,
+        batch_size: int | Sequence[int] = 1,
+        mode: str = "fast",
+        seed: int | None = None,
+        device: str | torch.device = "cpu",
+    ) -> None:
+        if isinstance(batch_size, int):
+            batch_size = (batch_size,)
+        batch_size = tuple(int(b) for b in batch_size)
+        if len(batch_size) != 1 or batch_size[0] < 1:
+            raise ValueError(f"JacoBlocksEnv batch_size must be one positive int, got {batch_size}")
+        if torch.device(device).type != "cpu":
+            raise ValueError(f"JacoBlocksEnv runs on the CPU only, got device={device!r}")
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        super().__init__(batch_size=torch.Size(batch_size), device="cpu")
+        self.mode = mode
+        self.layout = layout or BlockLayout()
+        (b,) = batch_size
+        self.robots: list[BlockStacker] = []
+        try:
+            for _ in range(b):
+                self.robots.append(BlockStacker(self.layout, mode=mode))
+        except BaseException:
+            self._close_robots()
+            raise
+        self._make_spec()
+        self.set_seeds(torch.arange(b) + (0 if seed is None else int(seed)))
+
+    # -- specs --------------------------------------------------------------------------
+    def _make_spec(self) -> None:
+        (b,) = self.batch_size
+        self.observation_spec = Composite(
+            observation=Categorical(NUM_STATES, shape=(b,), dtype=torch.int64),
+            stack=Categorical(NUM_STATES, shape=(b,), dtype=torch.int64),
+            action_mask=Binary(NUM_ACTIONS, shape=(b, NUM_ACTIONS), dtype=torch.bool),
+            failure=Binary(1, shape=(b, 1), dtype=torch.bool),
+            block_poses=Unbounded(shape=(b, NUM_ACTIONS, 7), dtype=torch.float32),
+            shape=(b,),
+        )
+        self.state_spec = Composite(stack=Categorical(NUM_STATES, shape=(b,), dtype=torch.int64), shape=(b,))
+        self.action_spec = Categorical(NUM_ACTIONS, shape=(b,), dtype=torch.int64)
+        self.reward_spec = Unbounded(shape=(b, 1), dtype=torch.float32)
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(b, 1), dtype=torch.bool),
+            terminated=Categorical(2, shape=(b, 1), dtype=torch.bool),
+            truncated=Categorical(2, shape=(b, 1), dtype=torch.bool),
+            shape=(b,),
+        )
+
+    @property
+    def num_states(self) -> int:
+        """Number of stacks (tabular state keys): 65."""
+        return NUM_STATES
+
+    @property
+    def num_actions(self) -> int:
+        return NUM_ACTIONS
+
+    def nominal_model(self) -> NominalModel:
+        """The rules' transition table (for the convergence check), the symbolic block env's:
+        placing an unplaced block on the stack, a failure (staying put) when it falls."""
+        next_state = torch.arange(NUM_STATES).unsqueeze(-1).repeat(1, NUM_ACTIONS)
+        failure = torch.zeros(NUM_STATES, NUM_ACTIONS, dtype=torch.bool)
+        valid = torch.zeros(NUM_STATES, NUM_ACTIONS, dtype=torch.bool)
+        for s, stack in enumerate(STACKS):
+            for a in range(NUM_ACTIONS):
+                if a in stack:
+                    continue
+                valid[s, a] = True
+                new = (*stack, a)
+                if falls(new):
+                    failure[s, a] = True
+                else:
+                    next_state[s, a] = state_index(new)
+        # strict ties, as the symbolic env: with ties going to the lowest action an untrained
+        # Q-table would already stack A, B, C, D
+        return NominalModel(next_state=next_state, failure=failure, valid=valid, start=0,
+                            goal=_GOAL_STATE, shortest_path=len(GOAL), strict_ties=True)
+
+    # -- seeding ------------------------------------------------------------------------
+    def set_seeds(self, seeds: torch.Tensor) -> None:
+        """Records run ``b``'s seed ``seeds[b]`` (the dynamics draw no random numbers)."""
+        seeds = torch.as_tensor(seeds, dtype=torch.int64).reshape(-1)
+        if seeds.numel() != self.batch_size[0]:
+            raise ValueError(f"need {self.batch_size[0]} seeds, got {seeds.numel()}")
+        self.seeds = seeds.clone()
+
+    def _set_seed(self, seed: int | None) -> None:
+        self.set_seeds(torch.arange(self.batch_size[0]) + (0 if seed is None else int(seed)))
+
+    # -- dynamics -----------------------------------------------------------------------
+    def _observe(self, failure: torch.Tensor, terminated: torch.Tensor, reward: torch.Tensor | None) -> TensorDictBase:
+        (b,) = self.batch_size
+        state = torch.empty(b, dtype=torch.int64)
+        mask = torch.empty(b, NUM_ACTIONS, dtype=torch.bool)
+        poses = np.empty((b, NUM_ACTIONS, 7), dtype=np.float32)
+        for i, robot in enumerate(self.robots):
+            poses[i] = robot.block_poses()
+            stack = robot.world.read().stack
+            if stack != robot.stack:  # the poses are the truth; a mismatch is a simulator fault
+                raise RuntimeError(
+                    f"run {i}: the block poses show {stack_name(stack)} but the robot stacked {stack_name(robot.stack)}"
+                )
+            state[i] = state_index(stack)
+            mask[i] = torch.tensor(robot.unplaced())
+        out = {
+            "observation": state,
+            "stack": state.clone(),
+            "action_mask": mask,
+            "failure": failure,
+            "block_poses": torch.from_numpy(poses),
+            "done": terminated,
+            "terminated": terminated.clone(),
+            "truncated": torch.zeros(b, 1, dtype=torch.bool),
+        }
+        if reward is not None:
+            out["reward"] = reward
+        self.action_spec.update_mask(mask.clone())  # so rand_action picks unplaced blocks only
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        (b,) = self.batch_size
+        actions = tensordict.get("action").reshape(b).tolist()
+        for i, a in enumerate(actions):
+            if not 0 <= a < NUM_ACTIONS:
+                raise ValueError(f"JacoBlocksEnv: action {a} of run {i} is not a block 0..3 ({', '.join(BLOCKS)})")
+        failure = torch.zeros(b, 1, dtype=torch.bool)
+        goal = torch.zeros(b, 1, dtype=torch.bool)
+        for i, (robot, a) in enumerate(zip(self.robots, actions)):
+            outcome = robot.place(a)
+            failure[i, 0] = outcome.failure
+            goal[i, 0] = outcome.stack == GOAL
+        reward = torch.where(failure, -1.0, torch.where(goal, 1.0, 0.0)).to(torch.float32)
+        return self._observe(failure, failure | goal, reward)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        (b,) = self.batch_size
+        rows = None if tensordict is None else tensordict.get("_reset", None)
+        rows = torch.ones(b, dtype=torch.bool) if rows is None else rows.reshape(b)
+        if kwargs.get("set_state"):
+            if tensordict is None or "stack" not in tensordict.keys(include_nested=False):
+                raise KeyError("reset(set_state=True) needs a 'stack' entry to restore")
+            wanted = tensordict.get("stack").reshape(b).tolist()
+            for i in rows.nonzero().flatten().tolist():  # check every row before changing any
+                if not 0 <= wanted[i] < NUM_STATES:
+                    raise ValueError(f"JacoBlocksEnv: stack state {wanted[i]} of run {i} is not in 0..{NUM_STATES - 1}")
+                if any(falls(STACKS[wanted[i]][:n]) for n in range(1, len(STACKS[wanted[i]]) + 1)):
+                    raise ValueError(f"JacoBlocksEnv: run {i} cannot stand the stack {stack_name(wanted[i])}: it falls over")
+            targets = {i: STACKS[wanted[i]] for i in rows.nonzero().flatten().tolist()}
+        else:
+            targets = {i: () for i in rows.nonzero().flatten().tolist()}
+        for i, stack in targets.items():
+            self.robots[i].restore(stack)
+        false = torch.zeros(b, 1, dtype=torch.bool)
+        return self._observe(false, false.clone(), None)
+
+    # -- lifetime -----------------------------------------------------------------------
+    def _close_robots(self) -> None:
+        for robot in self.robots:
+            robot.close()
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        """Frees every run's physics client."""
+        self._close_robots()
+        super().close(raise_if_closed=raise_if_closed)
+
+    def extra_repr(self) -> str:
+        return f"mode={self.mode!r}, batch_size={tuple(self.batch_size)}"
