@@ -13,7 +13,7 @@ from rfrl import __version__
 __all__ = ["main"]
 
 #: Subcommands, each a module ``rfrl.cli.NAME`` with ``add_parser(sub)`` and ``run(args)``.
-COMMAND_NAMES: tuple[str, ...] = ("train", "reproduce", "render", "plugins", "sweep")
+COMMAND_NAMES: tuple[str, ...] = ("train", "reproduce", "render", "plugins", "sweep", "perception")
 _COMMANDS = {name: importlib.import_module(f"rfrl.cli.{name}") for name in COMMAND_NAMES}
 
 
