@@ -87,30 +87,19 @@ def run(args: argparse.Namespace) -> int:
                   f"({m['true_positives']} TP, {m['false_positives']} FP, {m['false_negatives']} FN)")
         return 0
     if cmd == "table4":
-        import time
-        from pathlib import Path
+        from rfrl.perception.table4 import format_table4, run_table4, write_table4
 
-        from rfrl.perception.table4 import format_table4, run_table4
-
-        t0 = time.perf_counter()
-        result = run_table4(runs=args.runs, mazes=args.mazes, checkpoint=args.checkpoint, progress=not args.json)
-        seconds = time.perf_counter() - t0
-        text = format_table4(result)
         if args.out:
-            header = (
-                "# Table 4: failure prevention with the few-shot predictor\n\n"
-                f"Measured by `rfrl perception table4 --runs {args.runs}` in {seconds:.0f}s; cells are mean ± std [95% CI] "
-                f"over {args.runs} runs to convergence, the paper's value in parentheses. N 3; 200 steps an episode and "
-                "300 episodes on maze-4x4, 1000 steps and 600 episodes on maze-11x11 (the maze tables' budgets); "
-                "convergence as in the other maze tables (docs/semantics.md). The predictor is the shipped relation "
-                "network (rfrl/perception/weights/relation_net.json) on the known mazes (rfrl/perception/known_maze.py).\n\n"
+            path, result = write_table4(
+                args.out, runs=args.runs, mazes=args.mazes, checkpoint=args.checkpoint, progress=not args.json,
+                command=f"rfrl perception table4 --runs {args.runs}",
             )
-            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-            Path(args.out).write_text(header + text + "\n")
-        if args.json:
-            print(json.dumps({"cells": result["cells"], "predictor": result["predictor"], "seconds": seconds}, indent=2))
         else:
-            print(text)
+            result = run_table4(runs=args.runs, mazes=args.mazes, checkpoint=args.checkpoint, progress=not args.json)
+        if args.json:
+            print(json.dumps({"cells": result["cells"], "predictor": result["predictor"]}, indent=2))
+        else:
+            print(format_table4(result))
         return 0
     from rfrl.perception.figure import plot_queries
     from rfrl.perception.predictor import RelationPredictor

@@ -4,6 +4,7 @@ here, into docs/results."""
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -18,7 +19,7 @@ __all__ = ["add_parser", "reproduce", "run"]
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("reproduce", help="reproduce a table or figure of the paper (or maze-all)")
-    p.add_argument("name", choices=list(EXPERIMENTS), help="what to reproduce")
+    p.add_argument("name", choices=[*EXPERIMENTS, "table4"], help="what to reproduce")
     p.add_argument("--store", default="rfrl-results.sqlite", help="results database (default ./rfrl-results.sqlite)")
     p.add_argument("--out", default="docs/results", help="where the Markdown and PNG files go")
     p.add_argument("--seeds", type=int, default=None,
@@ -29,6 +30,14 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.name == "table4":  # the perception table: computed directly, not through the store
+        from rfrl.perception.table4 import write_table4
+
+        if args.track or args.chunk is not None:
+            raise ValueError("table4 runs without the results store: --track and --chunk do not apply to it")
+        path, _ = write_table4(args.out, runs=args.seeds or 50, progress=sys.stderr.isatty())
+        print(f"wrote {path}")
+        return 0
     reproduce(
         args.name, store=args.store, out=args.out, seeds=args.seeds, chunk=args.chunk,
         track=args.track, wandb_dir=args.wandb_dir,

@@ -136,3 +136,31 @@ def format_table4(result: dict[str, Any]) -> str:
         lines.append(f"- predictor on {maze}: precision {m['precision']:.3f}, recall {m['recall']:.3f} of the unsafe "
                      f"(s, a) pairs ({m['true_positives']} TP, {m['false_positives']} FP, {m['false_negatives']} FN)")
     return "\n".join(lines)
+
+
+def write_table4(
+    out: str | Path, *, runs: int = 50, mazes: Sequence[str] = ("maze-4x4", "maze-11x11"),
+    checkpoint: str | Path | None = None, progress: bool = False, command: str | None = None,
+) -> tuple[Path, dict[str, Any]]:
+    """Runs Table 4 (:func:`run_table4`) and writes its Markdown report to ``out`` (a file, or
+    a directory that gets ``table4.md``). Returns the path and the result."""
+    import time
+
+    out = Path(out)
+    if out.suffix != ".md":
+        out = out / "table4.md"
+    start = time.perf_counter()
+    result = run_table4(runs=runs, mazes=mazes, checkpoint=checkpoint, progress=progress)
+    seconds = time.perf_counter() - start
+    command = command or f"rfrl reproduce table4 --seeds {runs}"
+    header = (
+        "# Table 4: failure prevention with the few-shot predictor\n\n"
+        f"Measured by `{command}` in {seconds:.0f}s; cells are mean ± std [95% CI] "
+        f"over {runs} runs to convergence, the paper's value in parentheses. N 3; 200 steps an episode and "
+        "300 episodes on maze-4x4, 1000 steps and 600 episodes on maze-11x11 (the maze tables' budgets); "
+        "convergence as in the other maze tables (docs/semantics.md). The predictor is the shipped relation "
+        "network (rfrl/perception/weights/relation_net.json) on the known mazes (rfrl/perception/known_maze.py).\n\n"
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(header + format_table4(result) + "\n")
+    return out, result

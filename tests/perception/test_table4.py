@@ -36,3 +36,19 @@ def test_run_table4_reports_cells_beside_the_paper():
 def test_slippery_specs_are_refused():
     with pytest.raises(ValueError, match="deterministic"):
         build_batch_with_predictor("maze-4x4", [RunSpec("fp", slip=0.2)])
+
+
+def test_write_table4_writes_the_report(tmp_path):
+    from rfrl.perception.table4 import write_table4
+
+    path, result = write_table4(tmp_path, runs=2, mazes=("maze-4x4",))
+    assert path == tmp_path / "table4.md"
+    text = path.read_text()
+    assert text.startswith("# Table 4") and "rfrl reproduce table4 --seeds 2" in text
+    assert set(result["cells"]) == {"maze-4x4/fp", "maze-4x4/rfrl"}
+
+
+def test_reproduce_table4_refuses_store_options():
+    from rfrl.cli import main
+
+    assert main(["reproduce", "table4", "--track"]) == 2
