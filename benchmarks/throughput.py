@@ -20,6 +20,7 @@ from the worker's CPU time (less sensitive to other processes).
 from __future__ import annotations
 
 import argparse
+from functools import partial
 import json
 import resource
 import statistics
@@ -36,7 +37,7 @@ def _batched(runs: int, episodes: int, fused: bool = False) -> dict:
     from rfrl.training import CURVE_FIELDS
     from rfrl.training.fused import run_fused
 
-    run = run_fused if fused else run_batch
+    run = run_fused if fused else partial(run_batch, fused=False)  # the pipeline: TorchRL transforms
     specs = [RunSpec("rfrl", seed=s, max_steps=1000) for s in range(runs)]
     run("maze-11x11", specs[:2], episodes=2)  # load the compiled kernels
     start, cpu = time.perf_counter(), time.process_time()

@@ -71,6 +71,10 @@ class DangerSet(nn.Module):
             self._np_view = self.unsafe.numpy()
         return self._np_view
 
+    def key_of(self, observation: torch.Tensor) -> torch.Tensor:
+        """The state keys of a batch of observations: a tabular observation is its own key."""
+        return observation
+
     def _rows(self, states: torch.Tensor) -> torch.Tensor:
         """Flat row indices ``b * S + s`` for a ``[B]`` or ``[B, N]`` tensor of states."""
         if states.numel() and (int(states.min()) < 0 or int(states.max()) >= self.num_states):

@@ -10,12 +10,14 @@ import torch
 from torchrl.envs import Compose, TransformedEnv
 
 from rfrl.danger_set import DangerSet
-from rfrl.learners.tabular_q import TabularQ
+from rfrl.keyed_danger_set import KeyedDangerSet
 from rfrl.methods import get_method
 from rfrl.registry import LEARNER_GROUP, load, make_env
 from rfrl.training.convergence import GreedyPathCheck
 from rfrl.training.loop import TrainResult, train
 from rfrl.transforms import FailurePrevention, MultiStateRecovery, ResetCounter
+from rfrl.transforms.feature_maps import make_features
+from rfrl.transforms.observation_features import ObservationFeatures
 
 __all__ = ["Batch", "RunSpec", "build_batch", "run_batch"]
 
@@ -78,26 +80,65 @@ class Batch:
 
     Attributes:
         env: the :class:`~torchrl.envs.TransformedEnv` (MSR, FP, ResetCounter over the base env).
-        learner: the batched :class:`~rfrl.learners.TabularQ`.
+        learner: the batched learner (:class:`~rfrl.learners.TabularQ`, :class:`~rfrl.learners.DQN`, ...).
         counter: the env's :class:`~rfrl.transforms.ResetCounter`.
         convergence: the batch's :class:`~rfrl.training.GreedyPathCheck`.
         danger_set: the shared :class:`~rfrl.DangerSet`.
     """
 
     env: TransformedEnv
-    learner: TabularQ
+    learner: Any
     counter: ResetCounter
-    convergence: GreedyPathCheck
-    danger_set: DangerSet
+    convergence: GreedyPathCheck | None
+    danger_set: DangerSet | KeyedDangerSet
 
 
-def build_batch(env_name: str, specs: Sequence[RunSpec], *, learner: str = "tabular-q") -> Batch:
+def _default_features(base: Any, danger_key: str) -> str:
+    if danger_key != "observation":
+        return "poses"
+    if hasattr(base, "layout"):
+        return "one-hot"
+    return "stack-order" if getattr(base, "num_states", None) == 65 else "one-hot"
+
+
+def _approximate_learner(
+    learner_cls: Any, base: Any, specs: Sequence[RunSpec], seeds: torch.Tensor, options: dict[str, Any],
+) -> tuple[Any, list[Any], DangerSet | KeyedDangerSet, str]:
+    """The pieces a function-approximating learner (``needs_features``) adds: features, a
+    keyed DangerSet, and the learner built with its options."""
+    b = len(specs)
+    danger_key = options.pop("danger_key", "observation")
+    resolution = options.pop("resolution", None)
+    features = make_features(options.pop("features", _default_features(base, danger_key)), base, observation_key=danger_key)
+    num_states = getattr(base, "num_states", None) if danger_key == "observation" else None
+    danger = KeyedDangerSet(batch_size=b, num_actions=base.num_actions, resolution=resolution, num_states=num_states)
+    agent = learner_cls(
+        batch_size=b, num_actions=base.num_actions, feature_map=features, seeds=seeds,
+        epsilon=_column(specs, "epsilon", torch.float32), gamma=_column(specs, "gamma", torch.float32),
+        observation_key=danger_key, **options,
+    )
+    return agent, [ObservationFeatures(features, in_key=danger_key)], danger, danger_key
+
+
+def build_batch(
+    env_name: str, specs: Sequence[RunSpec], *, learner: str = "tabular-q", learner_options: dict[str, Any] | None = None,
+) -> Batch:
     """Assembles one pipeline for every spec at once.
 
     All four methods share one code path: a :class:`~rfrl.transforms.MultiStateRecovery`
     (``N`` per run, 0 for the methods that do not recover), a
     :class:`~rfrl.transforms.FailurePrevention` (masking per run, only for fp and rfrl) and a
     :class:`~rfrl.transforms.ResetCounter`, over one shared :class:`~rfrl.DangerSet`.
+
+    A learner class with ``needs_features = True`` (``learner="dqn"``) gets, in addition, an
+    :class:`~rfrl.transforms.ObservationFeatures` last in the stack and a sparse
+    :class:`~rfrl.keyed_danger_set.KeyedDangerSet` instead of the dense table. Its
+    ``learner_options`` are the learner's keyword arguments plus ``features`` (a name of
+    :data:`~rfrl.transforms.feature_maps.FEATURES`; default one-hot for mazes, stack-order
+    for block stacking, poses for a continuous ``danger_key``), ``danger_key`` (the
+    observation the DangerSet keys on, default ``"observation"``) and ``resolution`` (the grid
+    side for a continuous key). The specs' ``alpha`` is the tabular learning rate: it does not
+    apply to such a learner (its rate is the ``lr`` option).
     """
     if not specs:
         raise ValueError("a batch needs at least one RunSpec")
@@ -112,8 +153,31 @@ def build_batch(env_name: str, specs: Sequence[RunSpec], *, learner: str = "tabu
         kwargs["slip"] = slip
     base = make_env(env_name, **kwargs)
     base.set_seeds(seeds)
-    danger = DangerSet(batch_size=b, num_states=base.num_states, num_actions=base.num_actions)
+    learner_cls = load(LEARNER_GROUP, learner)  # built-ins come through the plugin door too
     counter = ResetCounter(max_steps=_column(specs, "max_steps", torch.int64), batch_size=b)
+    if getattr(learner_cls, "needs_features", False):
+        agent, extra, danger, key = _approximate_learner(
+            learner_cls, base, specs, seeds, dict(learner_options or {})
+        )
+        env = TransformedEnv(
+            base,
+            Compose(
+                MultiStateRecovery(danger, history_length=history, observation_key=key),
+                FailurePrevention(danger, mask=masks, update_action_spec=False, observation_key=key),
+                counter,
+                *extra,
+            ),
+        )
+        check = None
+        if danger.num_states is not None and hasattr(base, "nominal_model"):
+            check = GreedyPathCheck(
+                base.nominal_model(), batch_size=b, danger_set=danger, masks=masks, slip=slip,  # type: ignore[arg-type]
+                gamma=_column(specs, "gamma", torch.float64),
+            )
+        return Batch(env=env, learner=agent, counter=counter, convergence=check, danger_set=danger)
+    if learner_options:
+        raise ValueError(f"learner {learner!r} takes no learner_options, got {sorted(learner_options)}")
+    danger = DangerSet(batch_size=b, num_states=base.num_states, num_actions=base.num_actions)
     env = TransformedEnv(
         base,
         Compose(
@@ -122,7 +186,6 @@ def build_batch(env_name: str, specs: Sequence[RunSpec], *, learner: str = "tabu
             counter,
         ),
     )
-    learner_cls = load(LEARNER_GROUP, learner)  # built-ins come through the plugin door too
     agent = learner_cls(
         batch_size=b,
         num_states=base.num_states,
@@ -148,11 +211,33 @@ def run_batch(
     converge_k: int = 5,
     progress: bool = False,
     description: str = "training",
+    learner: str = "tabular-q",
+    learner_options: dict[str, Any] | None = None,
+    fused: bool | None = None,
 ) -> TrainResult:
-    """Trains every spec at once, batched in one env (:func:`build_batch`), with tabular
-    Q-learning and the one training loop (:func:`~rfrl.training.train`); a run's budget is
-    ``episodes`` episodes, or ``max_total_steps`` steps if that comes first."""
-    batch = build_batch(env_name, specs)
+    """Trains every spec at once, batched in one env (:func:`build_batch`), with the learner
+    plugin ``learner`` (tabular Q-learning by default, ``"dqn"`` for deep Q-learning, with
+    ``learner_options``) and the one training loop (:func:`~rfrl.training.train`); a run's
+    budget is ``episodes`` episodes, or ``max_total_steps`` steps if that comes first.
+
+    ``fused``: ``None`` (default) trains a maze with tabular Q-learning through the compiled
+    fast path (:func:`~rfrl.training.fused.train_fused`, the same numbers bit for bit, several
+    times faster) and everything else through the transform pipeline; ``False`` always uses
+    the pipeline; ``True`` requires the fast path (an error names why it does not apply).
+    """
+    batch = build_batch(env_name, specs, learner=learner, learner_options=learner_options)
+    if fused is not False:
+        from rfrl.training.fused import fused_unsupported_reason, train_fused
+
+        reason = fused_unsupported_reason(batch.env, batch.learner, batch.convergence)
+        if reason is None:
+            return train_fused(
+                batch.env, batch.learner, counter=batch.counter, convergence=batch.convergence,
+                episodes=episodes, max_total_steps=max_total_steps, converge_k=converge_k,
+                progress=progress, description=description,
+            )
+        if fused:
+            raise ValueError(f"the fused fast path does not apply: {reason}")
     return train(
         batch.env,
         batch.learner,

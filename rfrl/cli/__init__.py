@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import sys
 from collections.abc import Sequence
@@ -32,6 +33,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rfrl`` console script; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    # TorchRL logs INFO lines (replay-buffer storage, spec checks) to stdout: keep stdout for
+    # rfrl's own output (one JSON document with --json)
+    logging.getLogger("torchrl").setLevel(logging.WARNING)
     try:
         return int(_COMMANDS[args.command].run(args) or 0)
     except KeyboardInterrupt:

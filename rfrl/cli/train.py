@@ -10,7 +10,7 @@ from typing import Any
 
 from rfrl.experiment import RunSpec, run_batch
 from rfrl.methods import METHODS
-from rfrl.registry import ENV_GROUP, load, names, register
+from rfrl.registry import ENV_GROUP, LEARNER_GROUP, load, names, register
 from rfrl.stats import summarize
 
 __all__ = ["CONVERGENCE", "METRICS", "add_parser", "run", "summarize_runs"]
@@ -66,6 +66,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--epsilon", type=_probability, default=0.1, help="exploration rate (default 0.1)")
     p.add_argument("--alpha", type=float, default=None, help="learning rate (default: the env's, 0.5 for the mazes)")
     p.add_argument("--gamma", type=_probability, default=0.9, help="discount (default 0.9)")
+    p.add_argument("--learner", default="tabular-q", help="a registered learner: tabular-q (default), dqn, ... (rfrl plugins)")
+    p.add_argument("--learner-options", default=None, metavar="JSON",
+                   help='keyword options of the learner, e.g. \'{"features": "row-col", "lr": 0.01}\' for dqn')
     p.add_argument("--converge-k", type=_positive, default=5, help="consecutive greedy successes that define convergence")
     gym = p.add_argument_group("Gymnasium envs (gym:ENV_ID)")
     gym.add_argument("--env-kwargs", default=None, metavar="JSON", help='keyword arguments of gymnasium.make, e.g. \'{"is_slippery": false}\'')
@@ -124,6 +127,18 @@ def format_table(document: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _json_object(text: str | None, flag: str) -> dict[str, Any] | None:
+    if text is None:
+        return None
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{flag} is not valid JSON ({err}): {text!r}") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{flag} must be a JSON object, got {text!r}")
+    return value
+
+
 def _gym_factory(args: argparse.Namespace, methods: list[str]) -> Any:
     """Registers ``gym:ENV_ID`` for this process, with the failure rule of the command line."""
     from rfrl.envs.gymnasium_env import GYM_PREFIX, gym_env_factory
@@ -136,14 +151,7 @@ def _gym_factory(args: argparse.Namespace, methods: list[str]) -> Any:
             f"{args.env}: say what a failure is, with --failure-reward R (a step with reward R "
             "fails) or --failure-on-terminate (a termination without a positive reward fails)"
         )
-    kwargs = None
-    if args.env_kwargs is not None:
-        try:
-            kwargs = json.loads(args.env_kwargs)
-        except json.JSONDecodeError as err:
-            raise ValueError(f"--env-kwargs is not valid JSON ({err}): {args.env_kwargs!r}") from None
-        if not isinstance(kwargs, dict):
-            raise ValueError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    kwargs = _json_object(args.env_kwargs, "--env-kwargs")
     factory = gym_env_factory(
         env_id, failure_reward=args.failure_reward, failure_on_terminate=args.failure_on_terminate,
         env_kwargs=kwargs, layout_seed=args.layout_seed,
@@ -188,11 +196,13 @@ def run(args: argparse.Namespace) -> int:
         for m in methods
         for i in range(args.seeds)
     ]
+    learner_options = _json_object(args.learner_options, "--learner-options")
+    load(LEARNER_GROUP, args.learner)  # a clear error for an unknown learner, before any env is built
     start = time.perf_counter()
     result = run_batch(
         env, specs, episodes=args.episodes, converge_k=args.converge_k,
         progress=not args.no_progress and sys.stderr.isatty() or False,
-        description=f"{env} ({len(specs)} runs)",
+        description=f"{env} ({len(specs)} runs)", learner=args.learner, learner_options=learner_options,
     )
     wall = time.perf_counter() - start
     document: dict[str, Any] = {
@@ -201,7 +211,8 @@ def run(args: argparse.Namespace) -> int:
             "methods": methods, "seeds": args.seeds, "first_seed": args.seed,
             "history_length": args.history_length, "max_steps": max_steps, "episodes": args.episodes,
             "epsilon": args.epsilon, "alpha": args.alpha, "gamma": args.gamma, "slip": args.slip,
-            "converge_k": args.converge_k,
+            "converge_k": args.converge_k, "learner": args.learner,
+            **({"learner_options": learner_options} if learner_options else {}),
         },
         "convergence": CONVERGENCE.format(k=args.converge_k),
         **(

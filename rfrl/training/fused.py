@@ -425,7 +425,7 @@ def run_fused(
         >>> from rfrl.experiment import RunSpec, run_batch
         >>> specs = [RunSpec("rfrl", seed=1, max_steps=30), RunSpec("fp", seed=2, max_steps=30)]
         >>> fast = run_fused("maze-4x4", specs, episodes=20)
-        >>> slow = run_batch("maze-4x4", specs, episodes=20)
+        >>> slow = run_batch("maze-4x4", specs, episodes=20, fused=False)
         >>> fast.records == slow.records and torch.equal(fast.q_values, slow.q_values)
         True
     """

@@ -12,6 +12,7 @@ from torchrl.data import Composite
 from torchrl.envs import Transform
 
 from rfrl.danger_set import DangerSet
+from rfrl.keyed_danger_set import KeyedDangerSet
 
 __all__ = ["FailurePrevention", "UnsafeActionPredictor"]
 
@@ -60,8 +61,13 @@ class FailurePrevention(Transform):
     ``action_mask`` stays ``valid(s)``. Like TorchRL's ``ActionMask`` the action spec's mask is
     kept in sync, so ``env.rand_action()`` respects it.
 
+    With a :class:`~rfrl.keyed_danger_set.KeyedDangerSet` the observation is first turned into its key
+    (:meth:`~rfrl.keyed_danger_set.KeyedDangerSet.key_of`: exact for integers, a grid cell for continuous
+    observations) and ``A_d`` is looked up sparsely; the rule is the same.
+
     Args:
-        danger_set: the shared :class:`~rfrl.DangerSet`.
+        danger_set: the shared :class:`~rfrl.DangerSet` (dense) or
+            :class:`~rfrl.keyed_danger_set.KeyedDangerSet` (sparse, keyed on observations).
 
     Keyword Args:
         mask: mask unsafe actions (``True``) or only record them, one bool or ``[B]`` bools.
@@ -100,8 +106,8 @@ class FailurePrevention(Transform):
         failure_key: NestedKey = "failure",
         update_action_spec: bool = True,
     ) -> None:
-        if not isinstance(danger_set, DangerSet):
-            raise TypeError(f"danger_set must be a DangerSet, got {type(danger_set).__name__}")
+        if not isinstance(danger_set, (DangerSet, KeyedDangerSet)):
+            raise TypeError(f"danger_set must be a DangerSet or KeyedDangerSet, got {type(danger_set).__name__}")
         if predictor is not None and not callable(predictor):
             raise TypeError(f"predictor must be callable, got {type(predictor).__name__}")
         super().__init__(in_keys=[observation_key, mask_key], out_keys=[mask_key, "dead_end"])
@@ -131,14 +137,17 @@ class FailurePrevention(Transform):
             return valid, torch.zeros(valid.shape[:-1], dtype=torch.bool)
         allowed = torch.empty_like(valid)
         dead_end = torch.empty(valid.shape[:-1], dtype=torch.bool)
-        _narrow(
-            self.danger_set.unsafe_np, states.numpy(), valid.numpy(), self.mask.numpy(),
-            allowed.numpy(), dead_end.numpy(),
-        )
+        if isinstance(self.danger_set, KeyedDangerSet):
+            # the looked-up rows as a one-state table per run: the same kernel, the same rule
+            unsafe = self.danger_set.lookup(states).unsqueeze(1).numpy()
+            states = torch.zeros(states.shape[0], dtype=torch.int64)
+        else:
+            unsafe = self.danger_set.unsafe_np
+        _narrow(unsafe, states.numpy(), valid.numpy(), self.mask.numpy(), allowed.numpy(), dead_end.numpy())
         return allowed, dead_end
 
     def _write_mask(self, tensordict: TensorDictBase) -> TensorDictBase:
-        states = tensordict.get(self.observation_key)
+        states = self.danger_set.key_of(tensordict.get(self.observation_key))
         valid = tensordict.get(self.mask_key)
         allowed, dead_end = self.narrow(states, valid, tensordict)
         tensordict.set(self.mask_key, allowed)
@@ -151,7 +160,7 @@ class FailurePrevention(Transform):
         """Adds the failing ``(s_t, a_t)`` pairs of a transition to ``A_d``."""
         failure = next_tensordict.get(self.failure_key).reshape(-1)
         self.danger_set.record(
-            tensordict.get(self.observation_key), tensordict.get(self.action_key), failure
+            self.danger_set.key_of(tensordict.get(self.observation_key)), tensordict.get(self.action_key), failure
         )
 
     # -- TorchRL hooks ------------------------------------------------------------------

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import numba
+import numpy as np
 import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
-from torchrl.data import Composite, Unbounded
-from torchrl.data import Binary
+from torchrl.data import Binary, Composite, Unbounded
 from torchrl.envs import Transform
 
 from rfrl.danger_set import DangerSet
+from rfrl.keyed_danger_set import KeyedDangerSet
 from rfrl.recovery_target import recover_in_place
 from rfrl.state_history import KEY, VALID, StateHistory
 
@@ -54,8 +55,12 @@ class MultiStateRecovery(Transform):
     restorable keys in ``state_spec``); the transform should come first in the stack, since it
     restores the base env directly.
 
+    With a :class:`~rfrl.keyed_danger_set.KeyedDangerSet` the history stores each state's key
+    (:meth:`~rfrl.keyed_danger_set.KeyedDangerSet.key_of`) and θ reads ``A_d`` sparsely.
+
     Args:
-        danger_set: the shared :class:`~rfrl.DangerSet`.
+        danger_set: the shared :class:`~rfrl.DangerSet` (or a
+            :class:`~rfrl.keyed_danger_set.KeyedDangerSet`).
 
     Keyword Args:
         history_length: ``N >= 0``, one int or a ``[B]`` tensor. Default 3 (the paper's).
@@ -90,8 +95,8 @@ class MultiStateRecovery(Transform):
         mask_key: NestedKey = "action_mask",
         failure_key: NestedKey = "failure",
     ) -> None:
-        if not isinstance(danger_set, DangerSet):
-            raise TypeError(f"danger_set must be a DangerSet, got {type(danger_set).__name__}")
+        if not isinstance(danger_set, (DangerSet, KeyedDangerSet)):
+            raise TypeError(f"danger_set must be a DangerSet or KeyedDangerSet, got {type(danger_set).__name__}")
         n = torch.as_tensor(history_length)
         if n.dtype.is_floating_point or n.dtype == torch.bool:
             raise TypeError(f"history_length N must be an integer, got {history_length!r}")
@@ -106,6 +111,7 @@ class MultiStateRecovery(Transform):
         self.failure_key = failure_key
         self._state_keys: list[NestedKey] | None = None
         self._any_enabled = bool(self.history.enabled.any())
+        self._keyed = isinstance(danger_set, KeyedDangerSet)
 
     # -- helpers ------------------------------------------------------------------------
     @property
@@ -142,7 +148,7 @@ class MultiStateRecovery(Transform):
 
     def _entry(self, tensordict: TensorDictBase) -> dict[NestedKey, torch.Tensor]:
         data = {key: tensordict.get(key) for key in self.state_keys}
-        data[KEY] = tensordict.get(self.observation_key)
+        data[KEY] = self.danger_set.key_of(tensordict.get(self.observation_key))
         data[VALID] = tensordict.get(self.mask_key)
         return data
 
@@ -154,24 +160,39 @@ class MultiStateRecovery(Transform):
     # -- TorchRL hooks ------------------------------------------------------------------
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         failure = next_tensordict.get(self.failure_key).reshape(-1)
-        self.danger_set.record(tensordict.get(self.observation_key), tensordict.get(self.action_key), failure)
+        self.danger_set.record(
+            self.danger_set.key_of(tensordict.get(self.observation_key)), tensordict.get(self.action_key), failure
+        )
         if not self._any_enabled:
             self._zeros(next_tensordict)
             return next_tensordict
         self.history.push(self._entry(next_tensordict), ~failure)
+        if self._keyed and not bool(failure.any()):  # nothing to recover: skip the lookups
+            self._zeros(next_tensordict)
+            return next_tensordict
         b = failure.shape[0]
         recover = torch.empty(b, dtype=torch.bool)
         slot = torch.empty(b, dtype=torch.int64)
         k = torch.empty(b, dtype=torch.int64)
         recover_in_place(
-            self.danger_set.unsafe_np, failure.numpy(), self.history.enabled.numpy(),
-            *self.history.arrays(), recover.numpy(), slot.numpy(), k.numpy(),
+            *self._unsafe_and_history(failure), recover.numpy(), slot.numpy(), k.numpy(),
         )
         next_tensordict.set("recovered", recover.unsqueeze(-1))
         next_tensordict.set("recovery_steps", k.unsqueeze(-1))
         if recover.any():
             self._restore(next_tensordict, recover, self.history.gather(slot, self.state_keys))
         return next_tensordict
+
+    def _unsafe_and_history(self, failure: torch.Tensor) -> tuple:
+        """The arguments of :func:`~rfrl.recovery_target.recover_in_place` up to ``valid``."""
+        cursor, length, ring, keys, valid = self.history.arrays()
+        unsafe = self.danger_set.unsafe_np if isinstance(self.danger_set, DangerSet) else None
+        if unsafe is None:
+            # a sparse set: look up the history's keys and index them by slot instead
+            n, b = keys.shape
+            unsafe = self.danger_set.lookup(torch.from_numpy(keys).T).numpy()  # [B, N, A]
+            keys = np.ascontiguousarray(np.broadcast_to(np.arange(n, dtype=np.int64)[:, None], (n, b)))
+        return unsafe, failure.numpy(), self.history.enabled.numpy(), cursor, length, ring, keys, valid
 
     def _restore(self, next_tensordict: TensorDictBase, recover: torch.Tensor, target: TensorDictBase) -> None:
         """Puts the failing runs back into ``target`` and rewrites their step output in place

@@ -47,6 +47,12 @@ INVOCATIONS: dict[str, list[str]] = {
     "gym_unknown": ["train", "gym:FrozenLak-v1", "--failure-on-terminate"],
     "gym_slip": ["train", "gym:FrozenLake-v1", "--failure-on-terminate", "--slip", "0.2", "--episodes", "2"],
     "rule_on_maze": ["train", "maze-4x4", "--failure-reward", "-5", "--episodes", "2"],
+    "dqn": [
+        "train", "maze-4x4", "--learner", "dqn", "--learner-options", '{{"features": "row-col"}}', "--method", "rfrl",
+        "--seeds", "2", "--episodes", "5", "--json",
+    ],
+    "bad_learner": ["train", "maze-4x4", "--learner", "dqm", "--episodes", "2"],
+    "bad_learner_options": ["train", "maze-4x4", "--learner-options", '{{"lr": 1}}', "--episodes", "2"],
 }
 
 
@@ -216,6 +222,25 @@ def test_gym_env_json(procs) -> None:
     ],
 )
 def test_gym_bad_input(procs, key: str, patterns: tuple[str, ...]) -> None:
+    assert_clean_error(result(procs, key), *patterns)
+
+
+# -- learners ----------------------------------------------------------------------------------
+def test_dqn_learner(procs) -> None:
+    proc = result(procs, "dqn")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["config"]["learner"] == "dqn" and doc["config"]["learner_options"] == {"features": "row-col"}
+    runs = doc["methods"]["rfrl"]["runs"]
+    assert len(runs) == 2 and all(r["budget_recoveries"] == r["budget_failures"] for r in runs)
+    assert all(r["budget_episodes"] == 5 for r in runs)
+
+
+@pytest.mark.parametrize(
+    ("key", "patterns"),
+    [("bad_learner", ("dqm", "did you mean", "'dqn'")), ("bad_learner_options", ("tabular-q", "lr"))],
+)
+def test_bad_learner(procs, key: str, patterns: tuple[str, ...]) -> None:
     assert_clean_error(result(procs, key), *patterns)
 
 

@@ -69,14 +69,14 @@ def tiny_layout(tmp_path_factory) -> str:
 def test_mixed_batch_matches_pipeline(env_name, slip, episodes, tiny_layout):
     env_name = tiny_layout if env_name == "tiny" else env_name
     specs = mixed_specs(16, seed=len(env_name) + len(slip), slip=slip)
-    assert_same(run_fused(env_name, specs, episodes=episodes), run_batch(env_name, specs, episodes=episodes))
+    assert_same(run_fused(env_name, specs, episodes=episodes), run_batch(env_name, specs, episodes=episodes, fused=False))
 
 
 @pytest.mark.parametrize(("max_total_steps", "converge_k"), [(1, 1), (40, 2), (150, 5)])
 def test_step_budget_closing_matches_pipeline(max_total_steps, converge_k):
     specs = mixed_specs(10, seed=max_total_steps, slip=(0.0, 0.2))
     kwargs = {"episodes": 30, "max_total_steps": max_total_steps, "converge_k": converge_k}
-    fast, slow = run_fused("maze-4x4", specs, **kwargs), run_batch("maze-4x4", specs, **kwargs)
+    fast, slow = run_fused("maze-4x4", specs, **kwargs), run_batch("maze-4x4", specs, **kwargs, fused=False)
     assert_same(fast, slow)
     budget = torch.tensor([r["budget_total_steps"] for r in fast.records])
     assert (budget >= max_total_steps).any()  # the step budget did close some runs
@@ -89,7 +89,7 @@ def test_blocks_and_catch_up_match_pipeline(monkeypatch):
     specs = mixed_specs(11, seed=7, slip=(0.0, 0.2))
     assert_same(
         run_fused("maze-4x4", specs, episodes=15, progress=True),
-        run_batch("maze-4x4", specs, episodes=15),
+        run_batch("maze-4x4", specs, episodes=15, fused=False),
     )
 
 
@@ -111,7 +111,7 @@ SPEC = st.builds(
        max_total_steps=st.one_of(st.none(), st.integers(1, 120)))
 def test_any_batch_matches_pipeline(specs, episodes, max_total_steps):
     kwargs = {"episodes": episodes, "max_total_steps": max_total_steps, "converge_k": 2}
-    assert_same(run_fused("maze-4x4", specs, **kwargs), run_batch("maze-4x4", specs, **kwargs))
+    assert_same(run_fused("maze-4x4", specs, **kwargs), run_batch("maze-4x4", specs, **kwargs, fused=False))
 
 
 def test_components_end_in_the_pipeline_state():
