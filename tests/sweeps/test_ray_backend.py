@@ -35,14 +35,17 @@ parameters:
   episodes: {value: 10}
   seed: {min: 0, max: 2}
 """
+# a batch that runs for seconds, so that a worker can be killed in the middle of it: the
+# simulated arm (the mazes take the fused fast path and finish a batch in milliseconds)
 LONG = """
 name: long
 method: grid
 parameters:
-  env: {value: maze-11x11}
+  env: {value: jaco-blocks}
   method: {value: msr}
-  max_steps: {value: 1000}
-  episodes: {value: 300}
+  max_steps: {value: 50}
+  alpha: {value: 0.2}
+  episodes: {value: 200}
   seed: {min: 0, max: SEEDS}
 """
 
