@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import numpy as np
@@ -42,13 +43,15 @@ def main() -> None:
     for chunk in (1, 4, 64, 512):
         predictor.chunk = chunk
         n = min(args.queries, 256 if chunk < 64 else args.queries)
-        best, best_cpu = float("inf"), float("inf")
+        walls, cpus = [], []
         for _ in range(args.repeats):
             t0, c0 = time.perf_counter(), time.process_time()
             predictor.scores(images[:n])
-            best, best_cpu = min(best, time.perf_counter() - t0), min(best_cpu, time.process_time() - c0)
-        print(f"inference, batches of {chunk:>3}: {n / best:8.0f} queries/s wall, {n / best_cpu:8.0f} per CPU-second "
-              f"({n} queries, best of {args.repeats}, {args.threads} thread(s))")
+            walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
+        wall, cpu = statistics.median(walls), statistics.median(cpus)
+        print(f"inference, batches of {chunk:>3}: {n / wall:8.0f} queries/s wall, {n / cpu:8.0f} per CPU-second "
+              f"({n} queries, median of {args.repeats}, {args.threads} thread(s))")
 
     for layout in ("maze-4x4", "maze-11x11"):
         t0 = time.perf_counter()
