@@ -122,8 +122,13 @@ def _approximate_learner(
 
 def build_batch(
     env_name: str, specs: Sequence[RunSpec], *, learner: str = "tabular-q", learner_options: dict[str, Any] | None = None,
+    predictor: Any = None,
 ) -> Batch:
     """Assembles one pipeline for every spec at once.
+
+    ``predictor`` is an optional unsafe-action predictor (a perception plugin, e.g.
+    :func:`rfrl.perception.known_maze.predictor_for`) that FailurePrevention adds to ``A_d``
+    as prior knowledge (tabular learners).
 
     All four methods share one code path: a :class:`~rfrl.transforms.MultiStateRecovery`
     (``N`` per run, 0 for the methods that do not recover), a
@@ -156,6 +161,8 @@ def build_batch(
     learner_cls = load(LEARNER_GROUP, learner)  # built-ins come through the plugin door too
     counter = ResetCounter(max_steps=_column(specs, "max_steps", torch.int64), batch_size=b)
     if getattr(learner_cls, "needs_features", False):
+        if predictor is not None:
+            raise ValueError(f"a predictor of unsafe actions applies to tabular learners, not to {learner!r}")
         agent, extra, danger, key = _approximate_learner(
             learner_cls, base, specs, seeds, dict(learner_options or {})
         )
@@ -177,12 +184,14 @@ def build_batch(
         return Batch(env=env, learner=agent, counter=counter, convergence=check, danger_set=danger)
     if learner_options:
         raise ValueError(f"learner {learner!r} takes no learner_options, got {sorted(learner_options)}")
+    if predictor is not None and not callable(predictor):
+        raise TypeError(f"predictor must be callable, got {type(predictor).__name__}")
     danger = DangerSet(batch_size=b, num_states=base.num_states, num_actions=base.num_actions)
     env = TransformedEnv(
         base,
         Compose(
             MultiStateRecovery(danger, history_length=history),
-            FailurePrevention(danger, mask=masks, update_action_spec=False),
+            FailurePrevention(danger, mask=masks, predictor=predictor, update_action_spec=False),
             counter,
         ),
     )

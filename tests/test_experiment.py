@@ -91,3 +91,30 @@ def test_run_batch_bad_arguments() -> None:
 def test_run_spec_rejects_non_integer_counts(kwargs: dict[str, Any]) -> None:
     with pytest.raises((TypeError, ValueError), match="max_steps|N|history"):
         RunSpec("rfrl", **kwargs)
+
+
+def test_build_batch_feeds_a_predictor_to_failure_prevention():
+    """A predictor's unsafe actions are masked from the first step: a run of fp whose
+    predictor marks every obstacle move never fails."""
+
+    from rfrl.envs.maze import MazeEnv
+    from rfrl.experiment import RunSpec, build_batch, run_batch
+
+    blocked = MazeEnv("maze-4x4").blocked_SA
+
+    def oracle(states, tensordict):
+        return blocked[states]
+
+    specs = [RunSpec("fp", seed=s) for s in range(3)]
+    batch = build_batch("maze-4x4", specs, predictor=oracle)
+    assert batch.env.transform[1].predictor is oracle
+    plain = run_batch("maze-4x4", specs, episodes=30)
+    assert all(r["budget_failures"] > 0 for r in plain.records)
+    from rfrl.training.loop import train
+
+    result = train(batch.env, batch.learner, counter=batch.counter, convergence=batch.convergence, episodes=30)
+    assert all(r["budget_failures"] == 0 for r in result.records)
+    # the prior is recorded in A_d for the states the run visited, and nothing else is
+    assert bool(result.unsafe[0].any()) and not bool((result.unsafe[0] & ~blocked).any())
+    with pytest.raises(TypeError, match="callable"):
+        build_batch("maze-4x4", specs, predictor=3)

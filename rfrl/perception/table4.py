@@ -14,18 +14,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import torch
-from torchrl.envs import Compose, TransformedEnv
-
-from rfrl.danger_set import DangerSet
-from rfrl.experiment import Batch, RunSpec
-from rfrl.methods import get_method
+from rfrl.experiment import Batch, RunSpec, build_batch
 from rfrl.perception.known_maze import maze_metrics, predictor_for
-from rfrl.registry import LEARNER_GROUP, load, make_env
 from rfrl.stats import summarize
-from rfrl.training.convergence import GreedyPathCheck
 from rfrl.training.loop import train
-from rfrl.transforms import FailurePrevention, MultiStateRecovery, ResetCounter
 
 __all__ = ["METRICS", "PAPER_TABLE4", "build_batch_with_predictor", "format_table4", "run_table4"]
 
@@ -41,44 +33,13 @@ _MAX_STEPS = {"maze-4x4": 200, "maze-11x11": 1000}  # as rfrl.reproduce.experime
 _EPISODES = {"maze-4x4": 300, "maze-11x11": 600}
 
 
-def _column(specs: Sequence[RunSpec], name: str, dtype: torch.dtype) -> torch.Tensor:
-    return torch.tensor([getattr(s, name) for s in specs], dtype=dtype)
-
-
 def build_batch_with_predictor(env_name: str, specs: Sequence[RunSpec], *, checkpoint: str | Path | None = None, learner: str = "tabular-q") -> Batch:
     """:func:`rfrl.experiment.build_batch` with the known-maze predictor in FailurePrevention."""
-    if not specs:
-        raise ValueError("a batch needs at least one RunSpec")
     if any(s.slip > 0 for s in specs):
         raise ValueError("Table 4 uses deterministic mazes (slip 0)")
-    b = len(specs)
-    methods = [get_method(s.method) for s in specs]
-    masks = torch.tensor([m.masks for m in methods])
-    history = torch.tensor([s.history_length if m.recovers else 0 for s, m in zip(specs, methods)])
-    seeds = _column(specs, "seed", torch.int64)
-    base = make_env(env_name, batch_size=b)
-    base.set_seeds(seeds)
-    danger = DangerSet(batch_size=b, num_states=base.num_states, num_actions=base.num_actions)
-    counter = ResetCounter(max_steps=_column(specs, "max_steps", torch.int64), batch_size=b)
-    predictor = predictor_for(env_name, b, checkpoint=checkpoint)
-    env = TransformedEnv(
-        base,
-        Compose(
-            MultiStateRecovery(danger, history_length=history),
-            FailurePrevention(danger, mask=masks, predictor=predictor, update_action_spec=False),
-            counter,
-        ),
-    )
-    agent = load(LEARNER_GROUP, learner)(
-        batch_size=b, num_states=base.num_states, num_actions=base.num_actions,
-        epsilon=_column(specs, "epsilon", torch.float32), alpha=_column(specs, "alpha", torch.float32),
-        gamma=_column(specs, "gamma", torch.float32), seeds=seeds,
-    )
-    check = GreedyPathCheck(
-        base.nominal_model(), batch_size=b, danger_set=danger, masks=masks, slip=_column(specs, "slip", torch.float32),
-        gamma=_column(specs, "gamma", torch.float64),
-    )
-    return Batch(env=env, learner=agent, counter=counter, convergence=check, danger_set=danger)
+    if not specs:
+        raise ValueError("a batch needs at least one RunSpec")
+    return build_batch(env_name, specs, learner=learner, predictor=predictor_for(env_name, len(specs), checkpoint=checkpoint))
 
 
 def run_table4(
