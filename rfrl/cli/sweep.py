@@ -7,14 +7,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from rfrl.cli.train import _positive
+
 __all__ = ["add_parser", "run", "sweep"]
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
-    return value
 
 
 def add_parser(sub: Any) -> None:

@@ -7,10 +7,11 @@ from collections.abc import Sequence
 import numba
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Binary, Categorical, Composite, Unbounded
+from torchrl.data import Binary, Categorical, Composite
 from torchrl.envs import EnvBase
 
 from rfrl.envs import block_rules
+from rfrl.envs._specs import done_spec, reward_spec
 from rfrl.training.convergence import NominalModel
 
 __all__ = ["BlocksEnv", "block_tables"]
@@ -189,13 +190,8 @@ class BlocksEnv(EnvBase):
         )
         self.state_spec = Composite(stack=Categorical(s, shape=(b,), dtype=torch.int64), shape=(b,))
         self.action_spec = Categorical(n, shape=(b,), dtype=torch.int64)
-        self.reward_spec = Unbounded(shape=(b, 1), dtype=torch.float32)
-        self.done_spec = Composite(
-            done=Categorical(2, shape=(b, 1), dtype=torch.bool),
-            terminated=Categorical(2, shape=(b, 1), dtype=torch.bool),
-            truncated=Categorical(2, shape=(b, 1), dtype=torch.bool),
-            shape=(b,),
-        )
+        self.reward_spec = reward_spec(b)
+        self.done_spec = done_spec(b)
 
     @property
     def num_states(self) -> int:

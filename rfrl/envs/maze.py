@@ -8,9 +8,10 @@ import numba
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Binary, Categorical, Composite, Unbounded
+from torchrl.data import Binary, Categorical, Composite
 from torchrl.envs import EnvBase
 
+from rfrl.envs._specs import done_spec, reward_spec
 from rfrl.envs.maze_layout import ACTION_NAMES, MazeLayout
 from rfrl.row_random import STREAMS, uniform
 from rfrl.training.convergence import NominalModel
@@ -170,13 +171,8 @@ class MazeEnv(EnvBase):
         )
         self.state_spec = Composite(position=Categorical(n, shape=(b,), dtype=torch.int64), shape=(b,))
         self.action_spec = Categorical(self._num_actions, shape=(b,), dtype=torch.int64)
-        self.reward_spec = Unbounded(shape=(b, 1), dtype=torch.float32)
-        self.done_spec = Composite(
-            done=Categorical(2, shape=(b, 1), dtype=torch.bool),
-            terminated=Categorical(2, shape=(b, 1), dtype=torch.bool),
-            truncated=Categorical(2, shape=(b, 1), dtype=torch.bool),
-            shape=(b,),
-        )
+        self.reward_spec = reward_spec(b)
+        self.done_spec = done_spec(b)
 
     @property
     def num_states(self) -> int:

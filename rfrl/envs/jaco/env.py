@@ -10,6 +10,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Binary, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from rfrl.envs._specs import done_spec, reward_spec
 from rfrl.envs.block_rules import (
     BLOCKS,
     GOAL,
@@ -146,13 +147,8 @@ class JacoBlocksEnv(EnvBase):
         )
         self.state_spec = Composite(stack=Categorical(NUM_STATES, shape=(b,), dtype=torch.int64), shape=(b,))
         self.action_spec = Categorical(NUM_ACTIONS, shape=(b,), dtype=torch.int64)
-        self.reward_spec = Unbounded(shape=(b, 1), dtype=torch.float32)
-        self.done_spec = Composite(
-            done=Categorical(2, shape=(b, 1), dtype=torch.bool),
-            terminated=Categorical(2, shape=(b, 1), dtype=torch.bool),
-            truncated=Categorical(2, shape=(b, 1), dtype=torch.bool),
-            shape=(b,),
-        )
+        self.reward_spec = reward_spec(b)
+        self.done_spec = done_spec(b)
 
     @property
     def num_states(self) -> int:
