@@ -84,11 +84,15 @@ class KeyedDangerSet(nn.Module):
 
     **Keys** (:meth:`key_of`): an integer observation ``[B]`` is its own key (exact). A
     floating-point observation ``[B, ...]`` (e.g. block poses) is discretised on a grid of
-    side ``resolution``: ``cell = floor(x / resolution)`` per coordinate, and the key is a
-    64-bit hash of the cell (SplitMix64 chained over the coordinates). Two observations share
-    their ``A_d`` exactly when they fall into the same grid cell (up to a 64-bit hash
-    collision, probability ~ rows² / 2⁶⁴). Choose the resolution below the distance at which
-    two states should count as different (for poses: a fraction of a block's size).
+    side ``resolution`` whose cells are centred on the multiples of the side:
+    ``cell = round(x / resolution)`` per coordinate, and the key is a 64-bit hash of the cell
+    (SplitMix64 chained over the coordinates). Two observations share their ``A_d`` exactly
+    when they fall into the same grid cell (up to a 64-bit hash collision, probability
+    ~ rows² / 2⁶⁴). Centred cells keep a coordinate that is nominally 0 in one cell: a
+    quaternion's ``x = ±1e-6`` of simulator noise would straddle the cell border at 0 of a
+    ``floor`` grid, and the same stack would get two keys. Choose the resolution below the
+    distance at which two states should count as different (for poses: a fraction of a
+    block's size).
 
     With ``num_states`` set (integer keys ``0..S-1``), :attr:`unsafe` gives the dense
     ``[B, S, A]`` view the convergence check and the results read; it is rebuilt only when
@@ -107,7 +111,7 @@ class KeyedDangerSet(nn.Module):
         >>> ds.lookup(keys).tolist(), ds.count().tolist(), ds.num_rows
         ([[False, False, True], [False, False, False]], [1, 0], 1)
         >>> poses = KeyedDangerSet(batch_size=1, num_actions=2, resolution=0.05)
-        >>> bool(poses.key_of(torch.tensor([[0.51, 0.20]])) == poses.key_of(torch.tensor([[0.53, 0.21]])))
+        >>> bool(poses.key_of(torch.tensor([[0.51, 1e-6]])) == poses.key_of(torch.tensor([[0.52, -1e-6]])))
         True
     """
 
@@ -149,7 +153,7 @@ class KeyedDangerSet(nn.Module):
         else:
             if self.resolution is None:
                 raise ValueError("continuous observations need a KeyedDangerSet resolution (the grid side)")
-            cells = torch.floor(observation.reshape(self.batch_size, -1).double() / self.resolution).to(torch.int64)
+            cells = torch.round(observation.reshape(self.batch_size, -1).double() / self.resolution).to(torch.int64)
         out = np.empty(self.batch_size, np.int64)
         _hash_cells(cells.contiguous().numpy(), out)
         return torch.from_numpy(out)

@@ -38,9 +38,11 @@ def test_memory_grows_with_failures_not_states() -> None:
 
 def test_continuous_observations_share_a_key_within_a_grid_cell() -> None:
     ds = KeyedDangerSet(batch_size=2, num_actions=2, resolution=0.1)
-    a = ds.key_of(torch.tensor([[[0.51, 0.22]], [[0.05, -0.05]]]))
-    b = ds.key_of(torch.tensor([[[0.59, 0.28]], [[0.05, 0.05]]]))
-    assert a[0] == b[0] and a[1] != b[1]  # -0.05 and 0.05 lie in different cells
+    a = ds.key_of(torch.tensor([[[0.51, 0.22]], [[0.04, -0.04]]]))
+    b = ds.key_of(torch.tensor([[[0.54, 0.18]], [[0.06, 0.04]]]))
+    assert a[0] == b[0] and a[1] != b[1]  # cells are centred on multiples of 0.1: 0.04 and 0.06 differ
+    noisy_zero = ds.key_of(torch.tensor([[[0.3, 1e-6]], [[0.3, -1e-6]]]))  # a quaternion's nominal 0
+    assert noisy_zero[0] == noisy_zero[1]
     with pytest.raises(ValueError, match="resolution"):
         KeyedDangerSet(batch_size=1, num_actions=2).key_of(torch.zeros(1, 3))
 

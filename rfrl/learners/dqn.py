@@ -28,6 +28,10 @@ __all__ = ["DQN", "TERMINAL_KEY"]
 #: failure`` (a failure is terminal for learning even when recovery lets the episode go on).
 TERMINAL_KEY = "td_terminal"
 
+#: The optimisers a DQN can use; both update elementwise (``foreach``), so a run's slice of the
+#: stacked weights moves as it would alone.
+_OPTIMIZERS: dict[str, type[torch.optim.Optimizer]] = {"adam": torch.optim.Adam, "sgd": torch.optim.SGD}
+
 
 def _rows(value: float | torch.Tensor, b: int, name: str, low: float, high: float) -> torch.Tensor:
     t = torch.as_tensor(value, dtype=torch.float32)
@@ -83,7 +87,12 @@ class DQN(nn.Module):
         hidden: hidden layer sizes. Default ``(64,)``.
         bias: biases in the network's layers. ``hidden=(), bias=False`` on one-hot features
             is a Q-table learned by DQN (no state's update moves another's values).
-        lr: Adam learning rate. Default 1e-3.
+        lr: the optimiser's learning rate. Default 1e-3.
+        optimizer: ``"adam"`` (default) or ``"sgd"`` (plain gradient steps). With ``"sgd"``,
+            the ``"l2"`` loss and a linear network on one-hot features, a sampled transition
+            moves its Q-value by ``2 * lr / minibatch`` of its TD error: tabular Q-learning's
+            step with ``alpha = 2 * lr / minibatch``, replayed (Adam's steps of about ``lr``,
+            whatever the error, carry on by momentum after a transition leaves the minibatch).
         buffer_size: replay capacity in steps (each step holds every run's transition).
         minibatch: transitions a run per update. Default 32.
         learning_starts: steps before the first update. Default 500.
@@ -132,6 +141,7 @@ class DQN(nn.Module):
         hidden: Sequence[int] = (64,),
         bias: bool = True,
         lr: float = 1e-3,
+        optimizer: str = "adam",
         buffer_size: int = 50_000,
         minibatch: int = 32,
         learning_starts: int = 500,
@@ -162,6 +172,8 @@ class DQN(nn.Module):
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
         if not lr > 0:
             raise ValueError(f"lr must be > 0, got {lr}")
+        if optimizer not in _OPTIMIZERS:
+            raise ValueError(f"optimizer must be one of {sorted(_OPTIMIZERS)}, got {optimizer!r}")
         if tau is not None and not 0.0 < tau <= 1.0:
             raise ValueError(f"tau must lie in (0, 1], got {tau}")
         if max_grad_norm is not None and not max_grad_norm > 0:
@@ -203,7 +215,7 @@ class DQN(nn.Module):
             if tau is None else SoftUpdate(self.loss, tau=tau)
         )
         # foreach: elementwise per tensor, so each run's slice updates as it would alone
-        self.optimizer = torch.optim.Adam(self.network.parameters(), lr=lr, foreach=True)
+        self.optimizer = _OPTIMIZERS[optimizer](self.network.parameters(), lr=lr, foreach=True)
         self.sampler = RunSampler(seeds=seeds, per_run=minibatch)
         self.buffer = TensorDictReplayBuffer(
             storage=LazyTensorStorage(buffer_size), sampler=self.sampler, batch_size=b * minibatch,
@@ -235,6 +247,8 @@ class DQN(nn.Module):
             draws = self.exploration.draws.clone()
             self._collector = Collector(
                 env, self.policy, frames_per_batch=self.batch_size, total_frames=-1, trust_policy=True,
+                # the policy keeps no recurrent state: it needs no InitTracker
+                auto_register_policy_transforms=False,
             )
             # the collector runs the policy once to learn its outputs: that is no step
             self.exploration.draws.copy_(draws)

@@ -92,6 +92,39 @@ def test_failure_targets_do_not_bootstrap() -> None:
     assert torch.isfinite(dqn.q).all()
 
 
+def test_sgd_on_a_linear_one_hot_network_is_the_tabular_update() -> None:
+    """optimizer="sgd", the l2 loss, a linear network without biases, one sample a minibatch (the
+    newest): each step is Q(s, a) += alpha * (r + gamma * max Q(s') - Q(s, a)), alpha = 2 lr / M."""
+    alpha, gamma = 0.5, 0.9
+    dqn = DQN(batch_size=1, num_actions=2, feature_map=OneHot(3), hidden=(), bias=False, optimizer="sgd",
+              loss_function="l2", lr=alpha / 2, minibatch=1, learning_starts=1, target_update=1, gamma=gamma)
+    table = torch.zeros(3, 2, dtype=torch.float64)
+    path = [(0, 1, 1, -0.02), (1, 0, 2, -0.02), (2, 1, 0, 1.0), (0, 1, 1, -0.02), (1, 1, 1, -0.02), (1, 0, 2, -0.02)]
+    for s, a, s2, r in path:
+        td = TensorDict(
+            observation=torch.tensor([s]), action_mask=torch.ones(1, 2, dtype=torch.bool), action=torch.tensor([a]),
+            next=TensorDict(
+                observation=torch.tensor([s2]), action_mask=torch.ones(1, 2, dtype=torch.bool),
+                reward=torch.tensor([[r]]), done=torch.tensor([[False]]), terminated=torch.tensor([[False]]),
+                failure=torch.tensor([[False]]), batch_size=[1],
+            ),
+            batch_size=[1],
+        )
+        dqn.update(td)
+        table[s, a] += alpha * (r + gamma * table[s2].max() - table[s, a])
+        assert torch.allclose(dqn.q[0].double(), table, atol=1e-6)
+    assert table.abs().sum() > 0
+
+
+def test_sgd_runs_do_not_depend_on_the_batch() -> None:
+    options = {**FAST, "optimizer": "sgd", "lr": 0.2, "loss_function": "l2"}
+    specs = _specs(4, 5)
+    batch = run_batch("maze-4x4", specs, episodes=8, learner="dqn", learner_options=options)
+    alone = run_batch("maze-4x4", [specs[2]], episodes=8, learner="dqn", learner_options=options)
+    assert alone.records[0] == batch.records[2]
+    assert torch.equal(alone.curves[0], batch.curves[2])
+
+
 class _Manual(torch.nn.Module):
     """The DQN without its collector: the loop then acts and steps by hand."""
 
@@ -145,6 +178,8 @@ def test_blocks_failure_prevention_with_the_keyed_set() -> None:
 def test_bad_options() -> None:
     with pytest.raises(ValueError, match="minibatch"):
         DQN(batch_size=1, num_actions=2, feature_map=OneHot(2), minibatch=0)
+    with pytest.raises(ValueError, match="optimizer must be one of"):
+        DQN(batch_size=1, num_actions=2, feature_map=OneHot(2), optimizer="lbfgs")
     with pytest.raises(TypeError, match="FeatureMap"):
         DQN(batch_size=1, num_actions=2, feature_map=3)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="unexpected keyword"):

@@ -1,0 +1,31 @@
+"""Named DQN settings that the recipes, benchmarks and tests share."""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["MAZE_DQN", "MAZE_DQN_GAMMA"]
+
+#: DQN on a maze's one-hot cell (``learner_options`` of :func:`rfrl.experiment.build_batch`):
+#: a linear Q-network without biases (a table learned by DQN: no state's update moves another
+#: state's values), plain SGD on the squared TD error with ``lr`` 0.5 over minibatches of 8
+#: (each sampled transition moves its Q-value by 1/8 of its TD error, so even a minibatch that
+#: holds one transition eight times does not overshoot its target), the newest transition in
+#: every minibatch, an update every step and the target network copied after each update.
+#: ``docs/semantics.md`` ("The maze network") says why each choice matters.
+MAZE_DQN: dict[str, Any] = {
+    "features": "one-hot",
+    "hidden": (),
+    "bias": False,
+    "optimizer": "sgd",
+    "loss_function": "l2",
+    "lr": 0.5,
+    "minibatch": 8,
+    "learning_starts": 100,
+    "train_every": 1,
+    "target_update": 1,
+    "buffer_size": 100_000,
+}
+
+#: The discount of the maze DQN runs: the paper's (and the tabular runs') 0.9.
+MAZE_DQN_GAMMA = 0.9
