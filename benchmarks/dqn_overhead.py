@@ -25,20 +25,22 @@ from torchrl.envs import Compose, StepCounter, TransformedEnv
 from rfrl.envs import MazeEnv
 from rfrl.experiment import RunSpec, build_batch
 from rfrl.learners.dqn import DQN
+from rfrl.learners.dqn_presets import MAZE_DQN, MAZE_DQN_GAMMA
 from rfrl.transforms.feature_maps import OneHot
 from rfrl.transforms.observation_features import ObservationFeatures
 
-OPTIONS = {"lr": 1e-2, "hidden": (), "bias": False, "minibatch": 32, "learning_starts": 100, "train_every": 1, "target_update": 1}
+#: The maze DQN settings (recipes/dqn_maze.py, benchmarks/dqn_maze.py), without the feature name.
+OPTIONS = {k: v for k, v in MAZE_DQN.items() if k != "features"}
 
 
 def plain(runs: int):
     env = TransformedEnv(MazeEnv("maze-11x11", batch_size=runs), Compose(StepCounter(max_steps=1000), ObservationFeatures(OneHot(121))))
-    learner = DQN(batch_size=runs, num_actions=4, feature_map=OneHot(121), seeds=torch.arange(runs), gamma=0.99, **OPTIONS)
+    learner = DQN(batch_size=runs, num_actions=4, feature_map=OneHot(121), seeds=torch.arange(runs), gamma=MAZE_DQN_GAMMA, **OPTIONS)
     return env, learner
 
 
 def rfrl(runs: int):
-    specs = [RunSpec("rfrl", seed=s, max_steps=1000, gamma=0.99) for s in range(runs)]
+    specs = [RunSpec("rfrl", seed=s, max_steps=1000, gamma=MAZE_DQN_GAMMA) for s in range(runs)]
     batch = build_batch("maze-11x11", specs, learner="dqn", learner_options=dict(OPTIONS))
     return batch.env, batch.learner
 

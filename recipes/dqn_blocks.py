@@ -7,7 +7,14 @@ from random weights: with a zero start every standing stack's Q-values stay exac
 for long (the rewards are 0 there), and the block env's check fails on ties (``strict_ties``).
 Writes the blocks section of docs/results/dqn.md.
 
+``--env jaco-blocks`` runs the same protocol on the PyBullet JACO arm (fast mode, needs
+``rfrl[sim]``) with continuous observations: the network reads the four blocks' poses
+(``[4, 7]`` positions and quaternions, flattened) and A_d is keyed on the poses, discretised
+on a grid of ``--resolution`` metres (docs/semantics.md, "The keyed DangerSet"). Without a
+table of states there is no greedy-path check, so that section reports the fixed budget.
+
     python recipes/dqn_blocks.py [--seeds 10] [--episodes 200] [--out docs/results]
+    python recipes/dqn_blocks.py --env jaco-blocks
 """
 
 from dataclasses import dataclass
@@ -22,6 +29,8 @@ from rfrl.reproduce.recipe import parse
 class Args:
     """Arguments of the DQN block-stacking recipe."""
 
+    env: str = "blocks"
+    """blocks (the symbolic task) or jaco-blocks (the PyBullet arm, pose observations)"""
     seeds: int = 10
     """runs a method"""
     episodes: int = 200
@@ -32,6 +41,9 @@ class Args:
     """Adam learning rate"""
     hidden: int = 64
     """units of the hidden layer"""
+    resolution: float = 0.02
+    """jaco-blocks: the grid side (metres, and quaternion units) of the pose keys of A_d (0.02 puts the
+    block centres' heights 0.025 + 0.05 h a quarter cell from a border; 0.01 would put them on one)"""
     threads: int = 1
     """torch intra-op threads (small matrices: 1 is fastest)"""
 
@@ -42,11 +54,20 @@ if __name__ == "__main__":
     # -- the DQN's settings -----------------------------------------------------------------
     options = {"lr": args.lr, "hidden": (args.hidden,), "minibatch": 32, "learning_starts": 200,
                "target_update": 50, "zero_init": False, "features": "stack-order"}
+    if args.env == "jaco-blocks":  # continuous observations: poses in, A_d keyed on the poses
+        options |= {"features": "poses", "danger_key": "block_poses", "resolution": args.resolution}
+    elif args.env != "blocks":
+        raise SystemExit(f"--env must be blocks or jaco-blocks, got {args.env!r}")
     # -- all four methods, every seed, one batch ----------------------------------------------
-    records, wall = run_methods("blocks", seeds=args.seeds, episodes=args.episodes, max_total_steps=None,
+    records, wall = run_methods(args.env, seeds=args.seeds, episodes=args.episodes, max_total_steps=None,
                                 max_steps=50, gamma=0.9, epsilon=0.1, history_length=3, options=options)
     # -- the table ----------------------------------------------------------------------------
-    settings = (f"blocks: N = 3, 50 steps an episode, ε 0.1, γ 0.9, {args.episodes} episodes a run; DQN: stack-order "
-                f"features, one hidden layer of {args.hidden}, Adam {args.lr}, minibatch 32 (the newest transition in it), "
+    inputs = ("stack-order features" if args.env == "blocks" else
+              f"the blocks' poses as features (28 floats), A_d keyed on the poses on a {args.resolution} grid, "
+              "fast mode")
+    settings = (f"{args.env}: N = 3, 50 steps an episode, ε 0.1, γ 0.9, {args.episodes} episodes a run; DQN: {inputs}, "
+                f"one hidden layer of {args.hidden}, Adam {args.lr}, minibatch 32 (the newest transition in it), "
                 "target copy every 50 updates")
-    print(f"wrote {write_section(f'{args.out}/dqn.md', 'blocks', records, settings=settings, wall=wall)}")
+    path = write_section(f"{args.out}/dqn.md", args.env, records, settings=settings, wall=wall,
+                         convergence=args.env == "blocks")
+    print(f"wrote {path}")

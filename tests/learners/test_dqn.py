@@ -194,3 +194,16 @@ def test_learns_the_4x4_maze() -> None:
     result = run_batch("maze-4x4", specs, episodes=200, max_total_steps=6000, learner="dqn",
                        learner_options={"lr": 1e-2, "hidden": (), "bias": False, "learning_starts": 100, "target_update": 1})
     assert sum(r["converged"] for r in result.records) >= 2
+
+
+@pytest.mark.slow
+def test_maze_preset_reaches_the_shortest_path_with_no_manual_reset() -> None:
+    """The issue's target in small: DQN-rfrl with MAZE_DQN on maze-11x11, no manual reset."""
+    from rfrl.learners.dqn_presets import MAZE_DQN, MAZE_DQN_GAMMA
+
+    specs = [RunSpec("rfrl", seed=s, max_steps=1000, gamma=MAZE_DQN_GAMMA) for s in range(3)]
+    result = run_batch("maze-11x11", specs, episodes=10_000, max_total_steps=6000, learner="dqn",
+                       learner_options=dict(MAZE_DQN))
+    for rec in result.records:
+        assert rec["converged"] and rec["resets"] == 0
+        assert rec["failures"] >= 90  # it learned the maze's unsafe pairs by failing once each (104 in all)
