@@ -11,6 +11,7 @@ from torchrl.envs import Compose, TransformedEnv
 
 from rfrl.danger_set import DangerSet
 from rfrl.keyed_danger_set import KeyedDangerSet
+from rfrl.learners.dqn_presets import expand_preset
 from rfrl.methods import get_method
 from rfrl.registry import LEARNER_GROUP, load, make_env
 from rfrl.training.convergence import GreedyPathCheck
@@ -107,6 +108,7 @@ def _approximate_learner(
     """The pieces a function-approximating learner (``needs_features``) adds: features, a
     keyed DangerSet, and the learner built with its options."""
     b = len(specs)
+    options = expand_preset(options)
     danger_key = options.pop("danger_key", "observation")
     resolution = options.pop("resolution", None)
     features = make_features(options.pop("features", _default_features(base, danger_key)), base, observation_key=danger_key)
@@ -141,8 +143,10 @@ def build_batch(
     ``learner_options`` are the learner's keyword arguments plus ``features`` (a name of
     :data:`~rfrl.transforms.feature_maps.FEATURES`; default one-hot for mazes, stack-order
     for block stacking, poses for a continuous ``danger_key``), ``danger_key`` (the
-    observation the DangerSet keys on, default ``"observation"``) and ``resolution`` (the grid
-    side for a continuous key). The specs' ``alpha`` is the tabular learning rate: it does not
+    observation the DangerSet keys on, default ``"observation"``), ``resolution`` (the grid
+    side for a continuous key) and ``preset`` (a name of
+    :data:`~rfrl.learners.dqn_presets.PRESETS`, e.g. ``"maze"``, whose options the others
+    override). The specs' ``alpha`` is the tabular learning rate: it does not
     apply to such a learner (its rate is the ``lr`` option).
     """
     if not specs:

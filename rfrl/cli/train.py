@@ -68,7 +68,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--gamma", type=_probability, default=0.9, help="discount (default 0.9)")
     p.add_argument("--learner", default="tabular-q", help="a registered learner: tabular-q (default), dqn, ... (rfrl plugins)")
     p.add_argument("--learner-options", default=None, metavar="JSON",
-                   help='keyword options of the learner, e.g. \'{"features": "row-col", "lr": 0.01}\' for dqn')
+                   help='keyword options of the learner, e.g. \'{"preset": "maze"}\' for dqn on a maze (the '
+                        'settings of docs/results/dqn.md), or \'{"features": "row-col", "lr": 0.01}\'')
     p.add_argument("--converge-k", type=_positive, default=5, help="consecutive greedy successes that define convergence")
     gym = p.add_argument_group("Gymnasium envs (gym:ENV_ID)")
     gym.add_argument("--env-kwargs", default=None, metavar="JSON", help='keyword arguments of gymnasium.make, e.g. \'{"is_slippery": false}\'')
@@ -104,9 +105,12 @@ def _cell(mean: float, std: float, ci: list[float]) -> str:
 def format_table(document: dict[str, Any]) -> str:
     """The human-readable table of a ``train`` result document."""
     cfg = document["config"]
+    learner = cfg.get("learner", "tabular-q")
+    # α is the tabular learning rate; another learner names its own options
+    rate = f"α={cfg['alpha']}" if learner == "tabular-q" else f"learner {learner} {cfg.get('learner_options') or {}}"
     lines = [
         f"{document['env']}: {cfg['seeds']} seeds a method, N={cfg['history_length']}, "
-        f"max steps {cfg['max_steps']}, ε={cfg['epsilon']} α={cfg['alpha']} γ={cfg['gamma']}, "
+        f"max steps {cfg['max_steps']}, ε={cfg['epsilon']} {rate} γ={cfg['gamma']}, "
         f"slip {cfg['slip']}, budget {cfg['episodes']} episodes ({document['wall_seconds']:.1f} s)",
         "cells: mean ± std [95% CI] over seeds",
     ]

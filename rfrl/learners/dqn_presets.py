@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["MAZE_DQN", "MAZE_DQN_GAMMA"]
+__all__ = ["MAZE_DQN", "MAZE_DQN_GAMMA", "PRESETS", "expand_preset"]
 
 #: DQN on a maze's one-hot cell (``learner_options`` of :func:`rfrl.experiment.build_batch`):
 #: a linear Q-network without biases (a table learned by DQN: no state's update moves another
@@ -29,3 +29,19 @@ MAZE_DQN: dict[str, Any] = {
 
 #: The discount of the maze DQN runs: the paper's (and the tabular runs') 0.9.
 MAZE_DQN_GAMMA = 0.9
+
+#: Presets by name: ``learner_options={"preset": "maze", ...}`` (or ``rfrl train ... --learner dqn
+#: --learner-options '{"preset": "maze"}'``) starts from these options; keys given beside it win.
+PRESETS: dict[str, dict[str, Any]] = {"maze": MAZE_DQN}
+
+
+def expand_preset(options: dict[str, Any]) -> dict[str, Any]:
+    """``options`` with its ``"preset"`` entry (if any) replaced by that preset's options
+    (the other entries override the preset's)."""
+    options = dict(options)
+    name = options.pop("preset", None)
+    if name is None:
+        return options
+    if name not in PRESETS:
+        raise ValueError(f"unknown DQN preset {name!r}: choose from {', '.join(sorted(PRESETS))}")
+    return {**PRESETS[name], **options}

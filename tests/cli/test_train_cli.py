@@ -51,6 +51,11 @@ INVOCATIONS: dict[str, list[str]] = {
         "train", "maze-4x4", "--learner", "dqn", "--learner-options", '{{"features": "row-col"}}', "--method", "rfrl",
         "--seeds", "2", "--episodes", "5", "--json",
     ],
+    "dqn_preset": [
+        "train", "maze-11x11", "--learner", "dqn", "--learner-options", '{{"preset": "maze"}}', "--method", "rfrl",
+        "--seeds", "2", "--episodes", "60", "--max-steps", "1000", "--json",
+    ],
+    "bad_preset": ["train", "maze-4x4", "--learner", "dqn", "--learner-options", '{{"preset": "mze"}}', "--episodes", "2"],
     "bad_learner": ["train", "maze-4x4", "--learner", "dqm", "--episodes", "2"],
     "bad_learner_options": ["train", "maze-4x4", "--learner-options", '{{"lr": 1}}', "--episodes", "2"],
 }
@@ -236,9 +241,17 @@ def test_dqn_learner(procs) -> None:
     assert all(r["budget_episodes"] == 5 for r in runs)
 
 
+def test_dqn_maze_preset_reaches_the_shortest_path_with_no_reset(procs) -> None:
+    proc = result(procs, "dqn_preset")
+    assert proc.returncode == 0, proc.stderr
+    runs = json.loads(proc.stdout)["methods"]["rfrl"]["runs"]
+    assert len(runs) == 2 and all(r["converged"] and r["resets"] == 0 for r in runs)
+
+
 @pytest.mark.parametrize(
     ("key", "patterns"),
-    [("bad_learner", ("dqm", "did you mean", "'dqn'")), ("bad_learner_options", ("tabular-q", "lr"))],
+    [("bad_learner", ("dqm", "did you mean", "'dqn'")), ("bad_learner_options", ("tabular-q", "lr")),
+     ("bad_preset", ("unknown DQN preset", "'mze'", "maze"))],
 )
 def test_bad_learner(procs, key: str, patterns: tuple[str, ...]) -> None:
     assert_clean_error(result(procs, key), *patterns)
