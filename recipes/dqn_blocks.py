@@ -10,8 +10,9 @@ Writes the blocks section of docs/results/dqn.md.
 ``--env jaco-blocks`` runs the same protocol on the PyBullet JACO arm (fast mode, needs
 ``rfrl[sim]``) with continuous observations: the network reads the four blocks' poses
 (``[4, 7]`` positions and quaternions, flattened) and A_d is keyed on the poses, discretised
-on a grid of ``--resolution`` metres (docs/semantics.md, "The keyed DangerSet"). Without a
-table of states there is no greedy-path check, so that section reports the fixed budget.
+on a grid of ``--resolution`` metres (docs/semantics.md, "The keyed DangerSet"). The
+convergence check evaluates the network on the poses of every stack
+(``JacoBlocksEnv.state_observations``).
 
     python recipes/dqn_blocks.py [--seeds 10] [--episodes 200] [--out docs/results]
     python recipes/dqn_blocks.py --env jaco-blocks
@@ -68,6 +69,4 @@ if __name__ == "__main__":
     settings = (f"{args.env}: N = 3, 50 steps an episode, ε 0.1, γ 0.9, {args.episodes} episodes a run; DQN: {inputs}, "
                 f"one hidden layer of {args.hidden}, Adam {args.lr}, minibatch 32 (the newest transition in it), "
                 "target copy every 50 updates")
-    path = write_section(f"{args.out}/dqn.md", args.env, records, settings=settings, wall=wall,
-                         convergence=args.env == "blocks")
-    print(f"wrote {path}")
+    print(f"wrote {write_section(f'{args.out}/dqn.md', args.env, records, settings=settings, wall=wall)}")

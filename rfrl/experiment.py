@@ -102,6 +102,19 @@ def _default_features(base: Any, danger_key: str) -> str:
     return "stack-order" if getattr(base, "num_states", None) == 65 else "one-hot"
 
 
+def _state_table(base: Any, key: str) -> torch.Tensor | None:
+    """``[S, ...]``: what the env shows under ``key`` in each symbolic state, when the learner
+    reads a continuous observation and the env offers ``state_observations()`` (the JACO
+    env's poses in fast mode); ``None`` otherwise (no convergence check then)."""
+    if key == "observation" or not hasattr(base, "state_observations") or not hasattr(base, "nominal_model"):
+        return None
+    try:
+        table = base.state_observations()
+    except NotImplementedError:
+        return None
+    return table.get(key)
+
+
 def _approximate_learner(
     learner_cls: Any, base: Any, specs: Sequence[RunSpec], seeds: torch.Tensor, options: dict[str, Any],
 ) -> tuple[Any, list[Any], DangerSet | KeyedDangerSet, str]:
@@ -114,6 +127,10 @@ def _approximate_learner(
     features = make_features(options.pop("features", _default_features(base, danger_key)), base, observation_key=danger_key)
     num_states = getattr(base, "num_states", None) if danger_key == "observation" else None
     danger = KeyedDangerSet(batch_size=b, num_actions=base.num_actions, resolution=resolution, num_states=num_states)
+    table = _state_table(base, danger_key)
+    if table is not None:  # continuous observations of a finite symbolic state: a dense view for the check
+        danger.bind_states(table)
+        options.setdefault("state_features", features(table))
     agent = learner_cls(
         batch_size=b, num_actions=base.num_actions, feature_map=features, seeds=seeds,
         epsilon=_column(specs, "epsilon", torch.float32), gamma=_column(specs, "gamma", torch.float32),

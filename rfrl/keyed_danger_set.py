@@ -96,7 +96,9 @@ class KeyedDangerSet(nn.Module):
 
     With ``num_states`` set (integer keys ``0..S-1``), :attr:`unsafe` gives the dense
     ``[B, S, A]`` view the convergence check and the results read; it is rebuilt only when
-    the set changed.
+    the set changed. Continuous keys get the same view from :meth:`bind_states`: the
+    observation each of ``S`` symbolic states shows (the JACO env's poses of every stack), so
+    that row ``s`` of the view is ``A_d`` at that observation's key.
 
     Keyword Args:
         batch_size: number of runs ``B``.
@@ -140,23 +142,38 @@ class KeyedDangerSet(nn.Module):
         self._version = 0
         self._dense_version = -1
         self._dense: torch.Tensor | None = None
+        self._state_keys: torch.Tensor | None = None  # [S] keys of the symbolic states (bind_states)
 
     # -- keys ---------------------------------------------------------------------------
     def key_of(self, observation: torch.Tensor) -> torch.Tensor:
         """``[B]`` int64 keys of a batch of observations (see the class docstring)."""
         if observation.shape[:1] != (self.batch_size,):
             raise ValueError(f"KeyedDangerSet expects observations [{self.batch_size}, ...], got {tuple(observation.shape)}")
+        return self._keys_of_rows(observation)
+
+    def _keys_of_rows(self, observation: torch.Tensor) -> torch.Tensor:
+        n = observation.shape[0]
         if not observation.dtype.is_floating_point:
             if observation.dim() == 1:
                 return observation.to(torch.int64)
-            cells = observation.reshape(self.batch_size, -1).to(torch.int64)
+            cells = observation.reshape(n, -1).to(torch.int64)
         else:
             if self.resolution is None:
                 raise ValueError("continuous observations need a KeyedDangerSet resolution (the grid side)")
-            cells = torch.round(observation.reshape(self.batch_size, -1).double() / self.resolution).to(torch.int64)
-        out = np.empty(self.batch_size, np.int64)
+            cells = torch.round(observation.reshape(n, -1).double() / self.resolution).to(torch.int64)
+        out = np.empty(n, np.int64)
         _hash_cells(cells.contiguous().numpy(), out)
         return torch.from_numpy(out)
+
+    def bind_states(self, observations: torch.Tensor) -> None:
+        """Gives the dense view ``S`` rows for continuous keys: ``observations[s]`` (``[S, ...]``)
+        is what the env shows in symbolic state ``s``, and row ``s`` of :attr:`unsafe` is
+        ``A_d`` at its key. Sets :attr:`num_states` to ``S``."""
+        if observations.dim() < 1 or observations.shape[0] < 1:
+            raise ValueError(f"bind_states needs [S, ...] observations with S >= 1, got {tuple(observations.shape)}")
+        self._state_keys = self._keys_of_rows(observations)
+        self.num_states = int(observations.shape[0])
+        self._dense_version = -1
 
     # -- the set ------------------------------------------------------------------------
     def lookup(self, keys: torch.Tensor) -> torch.Tensor:
@@ -218,10 +235,15 @@ class KeyedDangerSet(nn.Module):
     # -- the dense view -------------------------------------------------------------------
     @property
     def unsafe(self) -> torch.Tensor:
-        """``[B, S, A]`` dense view (integer keys ``0..S-1``; needs ``num_states``)."""
+        """``[B, S, A]`` dense view (integer keys ``0..S-1`` and ``num_states``, or the states
+        of :meth:`bind_states`)."""
         if self.num_states is None:
             raise ValueError("the dense view needs num_states (integer keys 0..S-1)")
         if self._dense_version != self._version or self._dense is None:
+            if self._state_keys is not None:
+                view = self.lookup(self._state_keys.unsqueeze(0).expand(self.batch_size, -1))
+                self._dense, self._dense_version = view, self._version
+                return view
             dense = np.zeros((self.batch_size, self.num_states, self.num_actions), np.bool_)
             inside = (self._keys >= 0) & (self._keys < self.num_states)
             if not inside.all():

@@ -94,3 +94,17 @@ def test_transforms_behave_the_same_with_the_keyed_set() -> None:
     assert failures > 5
     assert torch.equal(dense_env.transform[0].danger_set.count(), keyed.count())
     assert keyed.num_rows < 4 * 121  # sparse
+
+
+def test_bind_states_gives_continuous_keys_a_dense_view() -> None:
+    ds = KeyedDangerSet(batch_size=2, num_actions=3, resolution=0.1)
+    states = torch.tensor([[0.0, 0.0], [0.3, 0.1], [0.7, 0.2]])  # what states 0, 1, 2 show
+    ds.bind_states(states)
+    assert ds.num_states == 3 and not ds.unsafe.any()
+    seen = torch.tensor([[0.31, 0.09], [0.69, 0.21]])  # run 0 in state 1, run 1 in state 2 (noisy)
+    ds.record(ds.key_of(seen), torch.tensor([2, 0]), torch.tensor([True, True]))
+    view = ds.unsafe
+    assert view.shape == (2, 3, 3)
+    assert view[0].nonzero().tolist() == [[1, 2]] and view[1].nonzero().tolist() == [[2, 0]]
+    with pytest.raises(ValueError, match="bind_states"):
+        ds.bind_states(torch.zeros(0, 2))

@@ -106,6 +106,9 @@ class DQN(nn.Module):
             experience replay, Zhang & Sutton 2017): a fresh failure or bump is learned at once
             instead of when the uniform draw reaches it. Default ``True``.
         zero_init: start the output layer at zero (every Q-value 0, as a fresh Q-table).
+        state_features: ``[S, F]`` the features of each symbolic state, for :attr:`q` (and so
+            the convergence check) when the observations are continuous (default: the
+            feature map's own table, for tabular observations).
         observation_key, features_key, action_key, mask_key, failure_key: tensordict keys.
 
     Example:
@@ -153,6 +156,7 @@ class DQN(nn.Module):
         max_grad_norm: float | None = None,
         latest_in_minibatch: bool = True,
         zero_init: bool = True,
+        state_features: torch.Tensor | None = None,
         observation_key: NestedKey = "observation",
         features_key: NestedKey = "features",
         action_key: NestedKey = "action",
@@ -228,6 +232,10 @@ class DQN(nn.Module):
         self.register_buffer("steps", torch.zeros((), dtype=torch.int64))
         self.register_buffer("updates", torch.zeros((), dtype=torch.int64))
         table = feature_map.table() if feature_map.num_states is not None else None
+        if state_features is not None:
+            table = torch.as_tensor(state_features, dtype=torch.float32)
+            if table.dim() != 2 or table.shape[1] != feature_map.size:
+                raise ValueError(f"state_features must be [S, {feature_map.size}], got {tuple(table.shape)}")
         self.register_buffer("_state_features", table, persistent=False)
         self._collector: Collector | None = None
 
@@ -258,7 +266,7 @@ class DQN(nn.Module):
     def q(self) -> torch.Tensor:
         """``[B, S, A]`` every state's Q-values (tabular observations only)."""
         if self._state_features is None:
-            raise ValueError("this DQN's observations are continuous: it has no Q-table")
+            raise ValueError("this DQN's observations are continuous and it has no state_features: it has no Q-table")
         with torch.no_grad():
             return self.network(self._state_features.unsqueeze(0).expand(self.batch_size, -1, -1))
 

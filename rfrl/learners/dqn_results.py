@@ -22,11 +22,6 @@ _CONVERGENCE = (
     "reaches the goal on a shortest path; counts up to e (up to the budget when a run does not converge)"
 )
 
-_NO_CONVERGENCE = (
-    "No convergence column: the network reads continuous poses and A_d is keyed on them, so there is no "
-    "table of states to check the greedy policy on (docs/semantics.md, \"Convergence\" under DQN)."
-)
-
 
 def run_methods(
     env: str, *, seeds: int, episodes: int, max_total_steps: int | None, max_steps: int, gamma: float,
@@ -53,35 +48,28 @@ def _cell(values: list[float]) -> str:
     return f"{s.mean:.1f} ± {s.std:.1f} [{s.low:.1f}, {s.high:.1f}]"
 
 
-def _section(env: str, records: dict[str, list[dict[str, Any]]], settings: str, wall: float, convergence: bool) -> str:
+def _section(env: str, records: dict[str, list[dict[str, Any]]], settings: str, wall: float) -> str:
     n = len(next(iter(records.values())))
     lines = [f"## {env}", "", f"{settings}. Cells: mean ± std [95% CI] over {n} runs; computed in {wall:.0f} s.", ""]
-    if convergence:
-        lines += ["To convergence:", "", "| method | resets | failures | episodes | total steps | converged |",
-                  "|---|---|---|---|---|---|"]
-        for m, recs in records.items():
-            cells = [_cell([float(r[k]) for r in recs]) for k in _TO_CONVERGE]
-            lines.append(f"| {m} | {' | '.join(cells)} | {sum(r['converged'] for r in recs)}/{len(recs)} |")
-        lines.append("")
-    lines += ["At the fixed budget:", "", "| method | resets | failures | episodes | total steps |", "|---|---|---|---|---|"]
+    lines += ["To convergence:", "", "| method | resets | failures | episodes | total steps | converged |", "|---|---|---|---|---|---|"]
+    for m, recs in records.items():
+        cells = [_cell([float(r[k]) for r in recs]) for k in _TO_CONVERGE]
+        lines.append(f"| {m} | {' | '.join(cells)} | {sum(r['converged'] for r in recs)}/{len(recs)} |")
+    lines += ["", "At the fixed budget:", "", "| method | resets | failures | episodes | total steps |", "|---|---|---|---|---|"]
     for m, recs in records.items():
         lines.append(f"| {m} | {' | '.join(_cell([float(r[k]) for r in recs]) for k in _AT_BUDGET)} |")
-    lines += ["", f"Convergence: {_CONVERGENCE}." if convergence else _NO_CONVERGENCE, ""]
+    lines += ["", f"Convergence: {_CONVERGENCE}.", ""]
     return "\n".join(lines)
 
 
-def write_section(
-    path: str | Path, env: str, records: dict[str, list[dict[str, Any]]], *, settings: str, wall: float,
-    convergence: bool = True,
-) -> Path:
-    """Writes (or replaces) the section of ``env`` in the Markdown file ``path``; with
-    ``convergence=False`` (continuous observations, no greedy check) only the fixed-budget table."""
+def write_section(path: str | Path, env: str, records: dict[str, list[dict[str, Any]]], *, settings: str, wall: float) -> Path:
+    """Writes (or replaces) the section of ``env`` in the Markdown file ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     head = "# DQN with the four methods\n\nMeasured by `recipes/dqn_maze.py` and `recipes/dqn_blocks.py` (`learner=\"dqn\"`: one network a run, a keyed DangerSet).\n"
     text = path.read_text() if path.exists() else head
     begin, end = f"<!-- {env} -->", f"<!-- /{env} -->"
-    block = f"{begin}\n{_section(env, records, settings, wall, convergence)}{end}\n"
+    block = f"{begin}\n{_section(env, records, settings, wall)}{end}\n"
     pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end) + "\n?", re.DOTALL)
     text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip("\n") + "\n\n" + block
     path.write_text(text)

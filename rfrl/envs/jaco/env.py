@@ -180,6 +180,29 @@ class JacoBlocksEnv(EnvBase):
         return NominalModel(next_state=next_state, failure=failure, valid=valid, start=0,
                             goal=_GOAL_STATE, shortest_path=len(GOAL), strict_ties=True)
 
+    def state_observations(self) -> dict[str, torch.Tensor]:
+        """``{"block_poses": [65, 4, 7]}``: the poses the env shows in each symbolic state.
+
+        A learner that reads the poses (and keys ``A_d`` on them) gets its convergence check
+        from this table: the greedy action of stack ``s`` is the network's on these poses. Each
+        standing stack is built once in a scratch simulation, as fast mode builds it (the
+        same poses to about 1e-6); a stack that cannot stand is never a state the robot is in,
+        and its row holds the empty table's poses. Fast mode only: the arm's own placements
+        (full mode) land blocks millimetres apart from run to run.
+        """
+        if self.mode != "fast":
+            raise NotImplementedError("state_observations: the poses of every stack are known in fast mode only")
+        scratch = BlockStacker(self.layout, mode="fast")
+        try:
+            poses = np.empty((NUM_STATES, NUM_ACTIONS, 7), dtype=np.float32)
+            for s, stack in enumerate(STACKS):
+                standing = not any(falls(stack[:n]) for n in range(1, len(stack) + 1))
+                scratch.restore(stack if standing else ())
+                poses[s] = scratch.block_poses()
+        finally:
+            scratch.close()
+        return {"block_poses": torch.from_numpy(poses)}
+
     # -- seeding ------------------------------------------------------------------------
     def set_seeds(self, seeds: torch.Tensor) -> None:
         """Records run ``b``'s seed ``seeds[b]`` (the dynamics draw no random numbers)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from rfrl.envs.block_rules import STACKS, falls, state_index
@@ -48,6 +49,47 @@ def test_dqn_rfrl_on_poses_recovers_every_failure_and_masks_what_failed() -> Non
     unsafe_pairs = sum(falls((*s, a)) for s in STACKS for a in range(4) if a not in s)
     assert 0 < fp["budget_failures"] <= unsafe_pairs + 12
     assert fp["budget_resets"] == fp["budget_failures"]
+
+
+def test_state_observations_are_what_the_env_shows_in_each_stack() -> None:
+    env = JacoBlocksEnv(batch_size=1)
+    try:
+        table = env.state_observations()["block_poses"]
+        assert table.shape == (65, 4, 7)
+        keys = KeyedDangerSet(batch_size=1, num_actions=4, resolution=POSES["resolution"])
+        td = env.reset()
+        for a in (0, 2, 1):  # A, A-C, A-C-B
+            td["action"] = torch.tensor([a])
+            td = env.step(td)["next"]
+            s = int(td["observation"])
+            assert torch.allclose(td["block_poses"][0], table[s], atol=1e-4)
+            assert keys.key_of(td["block_poses"]) == keys.key_of(table[s : s + 1])
+    finally:
+        env.close()
+    with pytest.raises(NotImplementedError, match="fast mode"):
+        JacoBlocksEnv.state_observations(type("Full", (), {"mode": "full"})())  # type: ignore[arg-type]
+
+
+def test_dqn_on_poses_has_a_convergence_check_that_sees_a_converged_run() -> None:
+    batch = build_batch("jaco-blocks", [RunSpec("rfrl", seed=1, max_steps=50)], learner="dqn",
+                        learner_options=dict(POSES))
+    try:
+        assert batch.convergence is not None and batch.danger_set.num_states == 65
+        from rfrl.training import train
+
+        result = train(batch.env, batch.learner, counter=batch.counter, convergence=batch.convergence, episodes=40)
+        # the view's rows are A_d at each stack's pose key: only stacks with a failing block have one
+        unsafe = batch.danger_set.unsafe[0]
+        for s, stack in enumerate(STACKS):
+            if any(falls(stack[:n]) for n in range(1, len(stack) + 1)):
+                continue  # a stack that cannot stand shows the empty table's poses (and its row)
+            for a in range(4):
+                if unsafe[s, a]:
+                    assert a not in stack and falls((*stack, a)), (stack, a)
+        assert unsafe.any()
+        assert result.records[0]["converged"]
+    finally:
+        batch.env.close()
 
 
 def test_the_keyed_set_on_poses_holds_only_failing_stacks() -> None:
