@@ -23,7 +23,7 @@ from rfrl.reproduce.paper import PAPER, PAPER_TABLE7
 from rfrl.reproduce.runner import CellResult
 from rfrl.stats import summarize
 
-__all__ = ["pick_and_place_seconds", "write_index", "write_report"]
+__all__ = ["RECIPE_TITLES", "pick_and_place_seconds", "write_index", "write_report"]
 
 Results = Mapping[Cell, CellResult]
 _NAMES = {"resets": "resets", "failures": "failures", "episodes": "episodes", "total_steps": "total steps"}
@@ -446,17 +446,31 @@ def write_report(experiment: Experiment, results: Results, out: Path, *, wall_se
     return path
 
 
+#: Index titles of the reports that are not :data:`~rfrl.reproduce.experiments.EXPERIMENTS`
+#: (Table 4 has its own runner; the DQN tables are written by recipes).
+RECIPE_TITLES: dict[str, str] = {
+    "table4": "Table 4: failure prediction from prior knowledge (relation network, fp and rfrl)",
+    "dqn": "DQN with the four methods (maze-11x11, blocks, jaco-blocks; recipes/dqn_maze.py, recipes/dqn_blocks.py)",
+}
+
+
 def write_index(out: Path, reports: Mapping[str, Path], titles: Mapping[str, str]) -> Path:
-    """``out/README.md`` linking every report present in ``out``."""
+    """``out/README.md`` linking every report present in ``out``, each with its pictures: a
+    picture belongs to the longest report name its file name starts with (``table6-jaco-...``
+    is Table 6 on JACO's, not Table 6's)."""
     regenerate = ("Regenerate with `rfrl reproduce maze-all`, `rfrl reproduce table6` and "
                   "`rfrl reproduce table7` (runs are cached in the results store).")
     lines = ["# Reproduced results", "", regenerate, ""]
     present = {p.stem: p for p in sorted(out.glob("*.md")) if p.name != "README.md"}
     present.update({k: v for k, v in reports.items()})
+    pictures: dict[str, list[Path]] = {name: [] for name in present}
+    for png in sorted(out.glob("*.png")):
+        owners = [n for n in present if png.stem.startswith((f"{n}-", f"{n}_"))]
+        if owners:
+            pictures[max(owners, key=len)].append(png)
     for name, path in sorted(present.items()):
-        lines.append(f"- [{titles.get(name, name)}]({path.name})")
-        for png in sorted(out.glob(f"{name}-*.png")):
-            lines.append(f"  - [{png.stem}]({png.name})")
+        lines.append(f"- [{titles.get(name) or RECIPE_TITLES.get(name, name)}]({path.name})")
+        lines += [f"  - [{png.stem}]({png.name})" for png in pictures[name]]
     index = out / "README.md"
     index.write_text("\n".join(lines) + "\n")
     return index
