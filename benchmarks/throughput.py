@@ -20,13 +20,13 @@ from the worker's CPU time (less sensitive to other processes).
 from __future__ import annotations
 
 import argparse
-from functools import partial
 import json
 import resource
 import statistics
 import subprocess
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent

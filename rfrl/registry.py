@@ -135,7 +135,7 @@ def load(group: str, name: str) -> Callable[..., Any]:
         kind = group.split(".")[-1]
         restricted = f" ({ALLOW_VARIABLE} restricts plugins to {sorted(_allowed() or [])})" if _allowed() else ""
         raise UnknownPluginError(
-            f"unknown {kind[:-1] if kind.endswith('s') else kind} {name!r}{hint} "
+            f"unknown {kind.removesuffix('s')} {name!r}{hint} "
             f"(registered: {', '.join(known) or 'none'}){restricted}"
         )
     ep = eps[name]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Self
 
 __all__ = ["Summary", "summarize", "t_critical"]
 
@@ -36,7 +37,7 @@ class Summary(tuple):
 
     __slots__ = ()
 
-    def __new__(cls, mean: float, std: float, low: float, high: float, n: int) -> Summary:
+    def __new__(cls, mean: float, std: float, low: float, high: float, n: int) -> Self:
         return super().__new__(cls, (mean, std, low, high, n))
 
     mean = property(lambda self: self[0])

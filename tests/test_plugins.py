@@ -33,7 +33,7 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _run(site: Path, *args: str, **env: str) -> subprocess.CompletedProcess:
     environ = dict(os.environ, PYTHONPATH=str(site), **env)
-    return subprocess.run([RFRL, *args], capture_output=True, text=True, timeout=300, env=environ)
+    return subprocess.run([RFRL, *args], capture_output=True, text=True, timeout=300, env=environ, check=False)
 
 
 def test_train_on_a_third_party_env(site: Path) -> None:

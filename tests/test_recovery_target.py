@@ -121,7 +121,7 @@ def test_recover_in_place_leaves_other_rows_alone(failure, enabled):
     before = cursor.copy(), length.copy()
     unsafe = np.zeros((1, 3, 2), np.bool_)
     unsafe[0, 2, :] = True
-    rec, slot, k = _call(
+    rec, _slot, k = _call(
         unsafe, np.array([failure]), np.array([enabled]), cursor, length, ring, keys, np.ones((3, 1, 2), np.bool_)
     )
     assert rec.tolist() == [False] and k.tolist() == [0]

@@ -161,7 +161,7 @@ def test_distances_per_run_length():
     h = StateHistory(torch.tensor([2, 4]))
     for s in range(3):
         h.push(_entry([s, s]), _all(2))
-    d, filled = h.distances()
+    _d, filled = h.distances()
     assert filled.sum(0).tolist() == h.length.tolist() == [2, 3]
 
 
@@ -180,7 +180,7 @@ def test_arrays_are_live_views():
     h = StateHistory(3, batch_size=1)
     for s in range(3):
         h.push(_entry([s]), _all(1))
-    cursor, length, ring, keys, valid = h.arrays()
+    _cursor, length, ring, keys, valid = h.arrays()
     assert (length.tolist(), ring.tolist(), keys.shape, valid.shape) == ([3], [3], (3, 1), (3, 1, 2))
     length[0] = 1  # what the recovery kernel does in place
     assert h.length.item() == 1 and _keys(h, 0) == [2]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import statistics
 
@@ -83,7 +84,7 @@ def test_t_critical_beyond_table_within_documented_1e4() -> None:
 
 def test_t_critical_decreases() -> None:
     values = [t_critical(d) for d in range(1, 300)]
-    assert all(a > b for a, b in zip(values, values[1:]))
+    assert all(a > b for a, b in itertools.pairwise(values))
     assert all(v > 1.959964 for v in values)
 
 

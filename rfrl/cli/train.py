@@ -109,9 +109,9 @@ def format_table(document: dict[str, Any]) -> str:
     # α is the tabular learning rate; another learner names its own options
     rate = f"α={cfg['alpha']}" if learner == "tabular-q" else f"learner {learner} {cfg.get('learner_options') or {}}"
     lines = [
-        f"{document['env']}: {cfg['seeds']} seeds a method, N={cfg['history_length']}, "
-        f"max steps {cfg['max_steps']}, ε={cfg['epsilon']} {rate} γ={cfg['gamma']}, "
-        f"slip {cfg['slip']}, budget {cfg['episodes']} episodes ({document['wall_seconds']:.1f} s)",
+        (f"{document['env']}: {cfg['seeds']} seeds a method, N={cfg['history_length']}, "
+         f"max steps {cfg['max_steps']}, ε={cfg['epsilon']} {rate} γ={cfg['gamma']}, "
+         f"slip {cfg['slip']}, budget {cfg['episodes']} episodes ({document['wall_seconds']:.1f} s)"),
         "cells: mean ± std [95% CI] over seeds",
     ]
     header = ["method", *METRICS, "converged"]

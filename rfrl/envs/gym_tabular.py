@@ -91,7 +91,7 @@ class TabularFailureWrapper(gym.Wrapper):
     ) -> None:
         super().__init__(env)
         if not isinstance(env.action_space, spaces.Discrete):
-            raise ValueError(  # noqa: TRY004 - a bad env is bad input: the CLI reports ValueErrors
+            raise ValueError(
                 f"rfrl needs a discrete action space (a Discrete space), got {env.action_space}"
             )
         self.rule = rule

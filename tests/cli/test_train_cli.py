@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 import os
-from concurrent.futures import ThreadPoolExecutor
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -63,7 +63,7 @@ INVOCATIONS: dict[str, list[str]] = {
 
 def _run(args: list[str]) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.run([str(RFRL), *args], capture_output=True, text=True, timeout=180, env=env)
+    return subprocess.run([str(RFRL), *args], capture_output=True, text=True, timeout=180, env=env, check=False)
 
 
 @pytest.fixture(scope="module")

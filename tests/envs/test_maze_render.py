@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import sys
 from collections import deque
 from pathlib import Path
@@ -82,7 +83,7 @@ def test_greedy_path_of_distance_q_is_shortest(name: str) -> None:
     assert path[0] == layout.start and path[-1] == layout.goal
     assert len(path) - 1 == layout.shortest_path_length
     assert len(set(path)) == len(path)
-    for a, b in zip(path, path[1:]):
+    for a, b in itertools.pairwise(path):
         assert not layout.is_obstacle(b)
         assert b in {layout.neighbour(a, act) for act in range(4)}
 

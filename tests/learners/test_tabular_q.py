@@ -250,7 +250,7 @@ def _drive(learner: TabularQ, steps: int, seed: int) -> list[int]:
 
 
 def test_state_dict_round_trip_continues_identically() -> None:
-    kw = dict(batch_size=3, num_states=4, num_actions=4, epsilon=0.2, alpha=0.3, gamma=0.8)
+    kw = {"batch_size": 3, "num_states": 4, "num_actions": 4, "epsilon": 0.2, "alpha": 0.3, "gamma": 0.8}
     a = TabularQ(seeds=torch.tensor([4, 5, 6]), **kw)
     _drive(a, 50, 0)
     state = a.state_dict()

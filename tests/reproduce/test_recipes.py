@@ -57,7 +57,7 @@ def test_recipe_runs_as_a_script(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, str(ROOT / "recipes" / "table1.py"), "--seeds=2", f"--store={tmp_path / 's.sqlite'}",
          f"--out={tmp_path / 'out'}", "--track=False"],
-        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+        capture_output=True, text=True, timeout=300, cwd=tmp_path, check=False,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "8 runs computed" in proc.stdout

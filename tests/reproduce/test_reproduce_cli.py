@@ -26,7 +26,7 @@ def _env(tmp_path: Path) -> dict[str, str]:
 def _reproduce(tmp_path: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run(
         [RFRL, "reproduce", *args, "--store", str(tmp_path / "store.sqlite"), "--out", str(tmp_path / "out")],
-        capture_output=True, text=True, timeout=timeout, env=_env(tmp_path), cwd=tmp_path,
+        capture_output=True, text=True, timeout=timeout, env=_env(tmp_path), cwd=tmp_path, check=False,
     )
 
 
@@ -52,7 +52,7 @@ def test_report_has_measured_and_paper_values(table1) -> None:
 
 
 def test_rerun_computes_nothing(table1) -> None:
-    tmp, first, again = table1
+    _tmp, first, again = table1
     assert "12 of 12 runs to compute" in first.stdout
     assert again.returncode == 0, again.stderr[-2000:]
     assert "all 12 runs already in" in again.stdout
@@ -60,7 +60,7 @@ def test_rerun_computes_nothing(table1) -> None:
 
 
 def test_track_writes_offline_wandb_runs(table1) -> None:
-    tmp, first, _ = table1
+    tmp, _first, _ = table1
     runs = sorted((tmp / "wb" / "wandb").glob("offline-run-*"))
     assert len(runs) == 5  # 4 cells + the summary run
     blobs = b"".join(p.read_bytes() for run in runs for p in run.glob("run-*.wandb"))
@@ -101,7 +101,7 @@ def test_bad_arguments_are_clear_errors(tmp_path: Path) -> None:
     (tmp_path / "notadb.sqlite").write_text("hello")
     proc = subprocess.run(
         [RFRL, "reproduce", "table1", "--seeds", "2", "--store", str(tmp_path / "notadb.sqlite")],
-        capture_output=True, text=True, env=_env(tmp_path), cwd=tmp_path, timeout=120,
+        capture_output=True, text=True, env=_env(tmp_path), cwd=tmp_path, timeout=120, check=False,
     )
     assert proc.returncode == 2 and "not an rfrl results store" in proc.stderr
     assert "Traceback" not in proc.stderr
@@ -115,7 +115,8 @@ def test_track_without_wandb_is_a_clear_error_before_any_work(tmp_path: Path) ->
         "import sys; sys.modules['wandb'] = None; from rfrl.cli import main; "
         f"sys.exit(main(['reproduce', 'table1', '--seeds', '2', '--track', '--store', {str(tmp_path / 's.sqlite')!r}]))"
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path,
+                          check=False)
     assert proc.returncode == 2
     assert "W&B tracking needs wandb: pip install 'rfrl[track]'" in proc.stderr
     assert "Traceback" not in proc.stderr

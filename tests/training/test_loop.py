@@ -4,6 +4,7 @@ invariance, determinism and the four methods' semantics on the 4x4 maze."""
 from __future__ import annotations
 
 import random
+
 import pytest
 import torch
 from torchrl.envs import TransformedEnv
@@ -12,8 +13,8 @@ from rfrl.experiment import RunSpec, build_batch, run_batch
 from rfrl.learners.tabular_q import TabularQ
 from rfrl.methods import get_method
 from rfrl.registry import make_env
-from rfrl.training.loop import CURVE_FIELDS, train
 from rfrl.training.convergence import GreedyPathCheck
+from rfrl.training.loop import CURVE_FIELDS, train
 from rfrl.transforms import ResetCounter
 
 METHODS = ("standard", "fp", "msr", "rfrl")

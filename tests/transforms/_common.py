@@ -26,10 +26,10 @@ from rfrl.envs import MazeEnv
 __all__ = [
     "E",
     "N",
-    "S",
-    "W",
     "NoRestoreMaze",
+    "S",
     "TransformContract",
+    "W",
     "WalledMaze",
     "assert_td_equal",
     "danger_set_for",

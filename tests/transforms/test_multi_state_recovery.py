@@ -27,10 +27,10 @@ from rfrl.transforms import FailurePrevention, MultiStateRecovery, ResetCounter
 from tests.transforms._common import (
     E,
     N,
-    S,
-    W,
     NoRestoreMaze,
+    S,
     TransformContract,
+    W,
     WalledMaze,
     assert_td_equal,
     danger_set_for,
@@ -86,7 +86,7 @@ class TestMultiStateRecovery(TransformContract):
         # one action sequence, N per run; worked by hand:
         #   S: 0 -> 4.  E: fails at 4 (into 5).  S: -> 4 or 8.  S: -> 8 ...  S: fails at 8 (into 12)
         n = torch.tensor([0, 1, 2, 3, 5])
-        env, ds, msr = _msr_env("maze-4x4", batch_size=5, history_length=n)
+        env, _ds, msr = _msr_env("maze-4x4", batch_size=5, history_length=n)
         td = env.reset()
         trs, td = drive(env, td, [[S] * 5, [E] * 5, [S] * 5, [S] * 5, [S] * 5])
         obs = torch.stack([t["next", "observation"] for t in trs], 1)
@@ -221,7 +221,7 @@ class TestMultiStateRecovery(TransformContract):
 
     # -- specifics ----------------------------------------------------------------------
     def test_failure_continues_the_episode(self):
-        env, ds, msr = _msr_env("maze-4x4", history_length=3)
+        env, ds, _msr = _msr_env("maze-4x4", history_length=3)
         td = env.reset()
         trs, td = drive(env, td, [[E], [S]])
         nxt = trs[1]["next"]
@@ -251,7 +251,7 @@ class TestMultiStateRecovery(TransformContract):
         assert _history_keys(msr) == [1, 0]
 
     def test_d0_on_a_tie_takes_the_nearest(self):
-        env, ds, msr = _msr_env("maze-4x4", history_length=2)
+        env, _ds, msr = _msr_env("maze-4x4", history_length=2)
         td = env.reset()
         # S, S, E: 0 -> 4 -> 8 -> 9; N fails at 9 (into 5): θ(9) = 3 < θ(8) = 4, back to 8
         trs, td = drive(env, td, [[S], [S], [E], [N]])
@@ -264,7 +264,7 @@ class TestMultiStateRecovery(TransformContract):
         assert _history_keys(msr) == [8, 9]
 
     def test_history_is_truncated_after_recovery(self):
-        env, ds, msr = _msr_env("maze-4x4", history_length=3)
+        env, _ds, msr = _msr_env("maze-4x4", history_length=3)
         td = env.reset()
         # S: 0 -> 4; E fails at 4: back to 0 (d = 1), the history loses cell 4
         trs, td = drive(env, td, [[S]])
@@ -289,7 +289,7 @@ class TestMultiStateRecovery(TransformContract):
     def test_theta_counts_only_valid_actions(self):
         # in the walled maze the start has 2 valid actions (S, E) and cell 1 has 3 (S, E, W):
         # after (1, S) fails, θ(1) = 2 = θ(0): a tie, so d = 0 (plain MazeEnv: d = 1)
-        env, ds, msr = _msr_env("maze-4x4", history_length=3, env_cls=WalledMaze)
+        env, _ds, msr = _msr_env("maze-4x4", history_length=3, env_cls=WalledMaze)
         td = env.reset()
         trs, _ = drive(env, td, [[E], [S]])
         nxt = trs[-1]["next"]

@@ -27,8 +27,8 @@ from rfrl.transforms import COUNTER_NAMES, FailurePrevention, MultiStateRecovery
 from tests.transforms._common import (
     E,
     S,
-    W,
     TransformContract,
+    W,
     assert_td_equal,
     danger_set_for,
     drive,
