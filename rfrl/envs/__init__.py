@@ -8,7 +8,10 @@ from rfrl.envs.blocks import BlocksEnv
 from rfrl.envs.gym_maze import GYM_IDS, MazeGymEnv, register_gym_envs
 from rfrl.envs.maze import MazeEnv
 from rfrl.envs.maze_layout import BUILTIN_LAYOUTS, MazeLayout, MazeLayoutError
+from rfrl.envs.tabular_env import TabularEnv
 
 register_gym_envs()
 
-__all__ = ["BUILTIN_LAYOUTS", "GYM_IDS", "BlocksEnv", "MazeEnv", "MazeGymEnv", "MazeLayout", "MazeLayoutError"]
+__all__ = [
+    "BUILTIN_LAYOUTS", "GYM_IDS", "BlocksEnv", "MazeEnv", "MazeGymEnv", "MazeLayout", "MazeLayoutError", "TabularEnv",
+]

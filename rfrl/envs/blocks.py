@@ -6,12 +6,10 @@ from collections.abc import Sequence
 
 import numba
 import torch
-from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Binary, Categorical, Composite
-from torchrl.envs import EnvBase
+from tensordict import TensorDictBase
 
 from rfrl.envs import block_rules
-from rfrl.envs._specs import done_spec, reward_spec
+from rfrl.envs.tabular_env import TabularEnv
 from rfrl.training.convergence import NominalModel
 
 __all__ = ["BlocksEnv", "block_tables"]
@@ -93,7 +91,7 @@ def _blocks_reset(state, rows, new, restore, start, standing, out_state):  # pra
         out_state[b] = state[b]
 
 
-class BlocksEnv(EnvBase):
+class BlocksEnv(TabularEnv):
     """A robot arm stacks four blocks at a target in an order it has to learn.
 
     ## Description
@@ -149,8 +147,7 @@ class BlocksEnv(EnvBase):
         ([False, True], [0.0, -1.0])
     """
 
-    _supports_set_state = True
-    batch_locked = True
+    state_key = "stack"
 
     def __init__(
         self,
@@ -159,39 +156,16 @@ class BlocksEnv(EnvBase):
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
-        if isinstance(batch_size, int):
-            batch_size = (batch_size,)
-        batch_size = tuple(int(b) for b in batch_size)
-        if len(batch_size) != 1 or batch_size[0] < 1:
-            raise ValueError(f"BlocksEnv batch_size must be one positive int, got {batch_size}")
-        if torch.device(device).type != "cpu":
-            raise ValueError(f"BlocksEnv runs on the CPU only, got device={device!r}")
-        super().__init__(batch_size=torch.Size(batch_size), device="cpu")
-        (b,) = batch_size
+        super().__init__(batch_size=batch_size, device=device)
+        (b,) = self.batch_size
         self.valid_SA, self.failure_SA, self.next_state_SA, self.standing_S = block_tables()
         self._valid_np = self.valid_SA.numpy()
         self._failure_np = self.failure_SA.numpy()
         self._next_np = self.next_state_SA.numpy()
         self._standing_np = self.standing_S.numpy()
         self._state = torch.full((b,), START, dtype=torch.int64)
-        self._make_spec()
+        self._make_tabular_spec(block_rules.NUM_STATES, block_rules.NUM_ACTIONS)
         self.set_seeds(torch.arange(b) + (0 if seed is None else int(seed)))
-
-    # -- specs --------------------------------------------------------------------------
-    def _make_spec(self) -> None:
-        (b,) = self.batch_size
-        s, n = block_rules.NUM_STATES, block_rules.NUM_ACTIONS
-        self.observation_spec = Composite(
-            observation=Categorical(s, shape=(b,), dtype=torch.int64),
-            stack=Categorical(s, shape=(b,), dtype=torch.int64),
-            action_mask=Binary(n, shape=(b, n), dtype=torch.bool),
-            failure=Binary(1, shape=(b, 1), dtype=torch.bool),
-            shape=(b,),
-        )
-        self.state_spec = Composite(stack=Categorical(s, shape=(b,), dtype=torch.int64), shape=(b,))
-        self.action_spec = Categorical(n, shape=(b,), dtype=torch.int64)
-        self.reward_spec = reward_spec(b)
-        self.done_spec = done_spec(b)
 
     @property
     def num_states(self) -> int:
@@ -217,37 +191,13 @@ class BlocksEnv(EnvBase):
             strict_ties=True,
         )
 
-    # -- seeding ------------------------------------------------------------------------
-    def set_seeds(self, seeds: torch.Tensor) -> None:
-        """Seeds run ``b`` with ``seeds[b]`` (the protocol every rfrl env keeps; the block
-        dynamics are deterministic and draw nothing)."""
-        seeds = torch.as_tensor(seeds, dtype=torch.int64).reshape(-1)
-        if seeds.numel() != self.batch_size[0]:
-            raise ValueError(f"need {self.batch_size[0]} seeds, got {seeds.numel()}")
-        self.seeds = seeds.clone()
-
-    def _set_seed(self, seed: int | None) -> None:
-        self.set_seeds(torch.arange(self.batch_size[0]) + (0 if seed is None else int(seed)))
-
     # -- dynamics -----------------------------------------------------------------------
     def _output(self, state: torch.Tensor, failure: torch.Tensor, terminated: torch.Tensor,
                 reward: torch.Tensor | None) -> TensorDictBase:
-        (b,) = self.batch_size
         mask = self.valid_SA[state]
         # like TorchRL's ActionMask: rand_action() then only places unplaced blocks
         self.action_spec.update_mask(mask.clone())
-        out = {
-            "observation": state,
-            "stack": state.clone(),
-            "action_mask": mask,
-            "failure": failure,
-            "done": terminated,
-            "terminated": terminated.clone(),
-            "truncated": torch.zeros(b, 1, dtype=torch.bool),
-        }
-        if reward is not None:
-            out["reward"] = reward
-        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
+        return self._tabular_output(state, mask, failure, terminated, reward)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         (b,) = self.batch_size
@@ -264,15 +214,9 @@ class BlocksEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         (b,) = self.batch_size
-        rows = None if tensordict is None else tensordict.get("_reset", None)
-        rows = torch.ones(b, dtype=torch.bool) if rows is None else rows.reshape(b)
-        restore = bool(kwargs.get("set_state"))
-        if restore:
-            if tensordict is None or "stack" not in tensordict:
-                raise KeyError("reset(set_state=True) needs a 'stack' entry to restore")
-            new = tensordict.get("stack").reshape(b).to(torch.int64)
-        else:
-            new = self._state  # unused
+        rows, new = self._reset_request(tensordict, bool(kwargs.get("set_state")))
+        restore = new is not None
+        new = self._state if new is None else new  # (unused without a restore)
         out = torch.empty(b, dtype=torch.int64)  # a copy: _step updates the state in place
         _blocks_reset(self._state.numpy(), rows.numpy(), new.numpy(), restore, START, self._standing_np, out.numpy())
         false = torch.zeros(b, 1, dtype=torch.bool)

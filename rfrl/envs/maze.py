@@ -7,12 +7,10 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 import torch
-from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Binary, Categorical, Composite
-from torchrl.envs import EnvBase
+from tensordict import TensorDictBase
 
-from rfrl.envs._specs import done_spec, reward_spec
 from rfrl.envs.maze_layout import ACTION_NAMES, MazeLayout
+from rfrl.envs.tabular_env import TabularEnv
 from rfrl.row_random import STREAMS, uniform
 from rfrl.training.convergence import NominalModel
 
@@ -62,7 +60,7 @@ def _maze_reset(position, rows, new, restore, start, obstacles, out_position):  
         out_position[b] = position[b]
 
 
-class MazeEnv(EnvBase):
+class MazeEnv(TabularEnv):
     """A robot navigates a grid maze from the start (upper left) to the goal (lower right).
 
     ## Description
@@ -116,8 +114,7 @@ class MazeEnv(EnvBase):
         [1, 4]
     """
 
-    _supports_set_state = True
-    batch_locked = True
+    state_key = "position"
 
     def __init__(
         self,
@@ -128,16 +125,9 @@ class MazeEnv(EnvBase):
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
-        if isinstance(batch_size, int):
-            batch_size = (batch_size,)
-        batch_size = tuple(int(b) for b in batch_size)
-        if len(batch_size) != 1 or batch_size[0] < 1:
-            raise ValueError(f"MazeEnv batch_size must be one positive int, got {batch_size}")
-        if torch.device(device).type != "cpu":
-            raise ValueError(f"MazeEnv runs on the CPU only, got device={device!r}")
-        super().__init__(batch_size=torch.Size(batch_size), device="cpu")
+        super().__init__(batch_size=batch_size, device=device)
         self.layout = layout if isinstance(layout, MazeLayout) else MazeLayout.from_name(layout)
-        (b,) = batch_size
+        (b,) = self.batch_size
         slip_t = torch.as_tensor(slip, dtype=torch.float32)
         if slip_t.dim() > 1 or (slip_t.dim() == 1 and slip_t.numel() != b):
             raise ValueError(f"slip must be a float or a [{b}] tensor, got shape {tuple(slip_t.shape)}")
@@ -155,24 +145,8 @@ class MazeEnv(EnvBase):
         self._obstacles_np = self.layout.obstacle_mask().numpy()
         self._num_actions = len(ACTION_NAMES)
         self._position = torch.full((b,), self.layout.start, dtype=torch.int64)
-        self._make_spec()
+        self._make_tabular_spec(self.layout.num_cells, self._num_actions)
         self.set_seeds(torch.arange(b) + (0 if seed is None else int(seed)))
-
-    # -- specs --------------------------------------------------------------------------
-    def _make_spec(self) -> None:
-        (b,) = self.batch_size
-        n = self.layout.num_cells
-        self.observation_spec = Composite(
-            observation=Categorical(n, shape=(b,), dtype=torch.int64),
-            position=Categorical(n, shape=(b,), dtype=torch.int64),
-            action_mask=Binary(self._num_actions, shape=(b, self._num_actions), dtype=torch.bool),
-            failure=Binary(1, shape=(b, 1), dtype=torch.bool),
-            shape=(b,),
-        )
-        self.state_spec = Composite(position=Categorical(n, shape=(b,), dtype=torch.int64), shape=(b,))
-        self.action_spec = Categorical(self._num_actions, shape=(b,), dtype=torch.int64)
-        self.reward_spec = reward_spec(b)
-        self.done_spec = done_spec(b)
 
     @property
     def num_states(self) -> int:
@@ -209,32 +183,10 @@ class MazeEnv(EnvBase):
     def set_seeds(self, seeds: torch.Tensor) -> None:
         """Seeds run ``b`` with ``seeds[b]`` (its slips depend on nothing else) and restarts
         its random stream."""
-        seeds = torch.as_tensor(seeds, dtype=torch.int64).reshape(-1)
-        if seeds.numel() != self.batch_size[0]:
-            raise ValueError(f"need {self.batch_size[0]} seeds, got {seeds.numel()}")
-        self.seeds = seeds.clone()
+        super().set_seeds(seeds)
         self.draws = torch.zeros_like(self.seeds)
 
-    def _set_seed(self, seed: int | None) -> None:
-        self.set_seeds(torch.arange(self.batch_size[0]) + (0 if seed is None else int(seed)))
-
     # -- dynamics -----------------------------------------------------------------------
-    def _output(self, position: torch.Tensor, failure: torch.Tensor, terminated: torch.Tensor,
-                reward: torch.Tensor | None) -> TensorDictBase:
-        (b,) = self.batch_size
-        out = {
-            "observation": position,
-            "position": position.clone(),
-            "action_mask": torch.ones(b, self._num_actions, dtype=torch.bool),
-            "failure": failure,
-            "done": terminated,
-            "terminated": terminated.clone(),
-            "truncated": torch.zeros(b, 1, dtype=torch.bool),
-        }
-        if reward is not None:
-            out["reward"] = reward
-        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
-
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         (b,) = self.batch_size
         position = torch.empty(b, dtype=torch.int64)
@@ -247,19 +199,13 @@ class MazeEnv(EnvBase):
             self.layout.goal, self._perpendicular_np, position.numpy(), reward.numpy()[:, 0],
             failure.numpy()[:, 0], terminated.numpy()[:, 0],
         )
-        return self._output(position, failure, terminated, reward)
+        return self._tabular_output(position, self._action_mask(position), failure, terminated, reward)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         (b,) = self.batch_size
-        rows = None if tensordict is None else tensordict.get("_reset", None)
-        rows = torch.ones(b, dtype=torch.bool) if rows is None else rows.reshape(b)
-        restore = bool(kwargs.get("set_state"))
-        if restore:
-            if tensordict is None or "position" not in tensordict.keys():
-                raise KeyError("reset(set_state=True) needs a 'position' entry to restore")
-            new = tensordict.get("position").reshape(b).to(torch.int64)
-        else:
-            new = self._position  # unused
+        rows, new = self._reset_request(tensordict, bool(kwargs.get("set_state")))
+        restore = new is not None
+        new = self._position if new is None else new  # (unused without a restore)
         # a copy is handed out: _step updates the internal position in place
         out = torch.empty(b, dtype=torch.int64)
         _maze_reset(
@@ -267,7 +213,12 @@ class MazeEnv(EnvBase):
             self._obstacles_np, out.numpy(),
         )
         false = torch.zeros(b, 1, dtype=torch.bool)
-        return self._output(out, false, false.clone(), None)
+        return self._tabular_output(out, self._action_mask(out), false, false.clone(), None)
+
+    def _action_mask(self, position: torch.Tensor) -> torch.Tensor:
+        """``[B, A]`` the valid moves in each run's cell: all of them (a bump into the border
+        leaves the robot in place). A subclass with walls may narrow it."""
+        return torch.ones(position.shape[0], self._num_actions, dtype=torch.bool)
 
     def extra_repr(self) -> str:
         return f"layout={self.layout.name!r}, batch_size={tuple(self.batch_size)}"

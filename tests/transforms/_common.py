@@ -59,10 +59,8 @@ class WalledMaze(MazeEnv):
             [[layout.neighbour(s, a) is not None for a in range(4)] for s in range(layout.num_cells)]
         )
 
-    def _output(self, position, failure, terminated, reward):
-        out = super()._output(position, failure, terminated, reward)
-        out.set("action_mask", self.valid_SA[position].clone())
-        return out
+    def _action_mask(self, position):
+        return self.valid_SA[position].clone()
 
 
 class NoRestoreMaze(MazeEnv):

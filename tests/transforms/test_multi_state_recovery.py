@@ -362,8 +362,8 @@ class TestMultiStateRecovery(TransformContract):
 
     def test_env_without_state_spec_raises(self):
         class NoStateSpecMaze(MazeEnv):
-            def _make_spec(self):
-                super()._make_spec()
+            def _make_tabular_spec(self, *args, **kwargs):
+                super()._make_tabular_spec(*args, **kwargs)
                 self.state_spec = self.state_spec.empty()
 
         base = NoStateSpecMaze("maze-4x4")

@@ -57,8 +57,8 @@ def _counter_env(*, batch_size=1, max_steps=20):
 class NoTruncatedMaze(MazeEnv):
     """A maze whose done spec has no ``truncated`` entry."""
 
-    def _make_spec(self):
-        super()._make_spec()
+    def _make_tabular_spec(self, num_states, num_actions, **extra):
+        super()._make_tabular_spec(num_states, num_actions, **extra)
         (b,) = self.batch_size
         self.done_spec = Composite(
             done=Categorical(2, shape=(b, 1), dtype=torch.bool),
@@ -66,8 +66,8 @@ class NoTruncatedMaze(MazeEnv):
             shape=(b,),
         )
 
-    def _output(self, position, failure, terminated, reward):
-        out = super()._output(position, failure, terminated, reward)
+    def _tabular_output(self, *args, **kwargs):
+        out = super()._tabular_output(*args, **kwargs)
         del out["truncated"]
         return out
 

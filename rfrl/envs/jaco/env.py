@@ -6,11 +6,9 @@ from collections.abc import Sequence
 
 import numpy as np
 import torch
-from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Binary, Categorical, Composite, Unbounded
-from torchrl.envs import EnvBase
+from tensordict import TensorDictBase
+from torchrl.data import Unbounded
 
-from rfrl.envs._specs import done_spec, reward_spec
 from rfrl.envs.block_rules import (
     BLOCKS,
     GOAL,
@@ -23,6 +21,7 @@ from rfrl.envs.block_rules import (
 )
 from rfrl.envs.jaco.layout import BlockLayout
 from rfrl.envs.jaco.stacker import MODES, BlockStacker
+from rfrl.envs.tabular_env import TabularEnv
 from rfrl.training.convergence import NominalModel
 
 __all__ = ["JacoBlocksEnv"]
@@ -30,7 +29,7 @@ __all__ = ["JacoBlocksEnv"]
 _GOAL_STATE = state_index(GOAL)
 
 
-class JacoBlocksEnv(EnvBase):
+class JacoBlocksEnv(TabularEnv):
     """A JACO2 arm stacks blocks A, B, C, D at a target; the order is what it must learn.
 
     ## Description
@@ -99,8 +98,7 @@ class JacoBlocksEnv(EnvBase):
         >>> env.close()
     """
 
-    _supports_set_state = True
-    batch_locked = True
+    state_key = "stack"
 
     def __init__(
         self,
@@ -111,19 +109,12 @@ class JacoBlocksEnv(EnvBase):
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
-        if isinstance(batch_size, int):
-            batch_size = (batch_size,)
-        batch_size = tuple(int(b) for b in batch_size)
-        if len(batch_size) != 1 or batch_size[0] < 1:
-            raise ValueError(f"JacoBlocksEnv batch_size must be one positive int, got {batch_size}")
-        if torch.device(device).type != "cpu":
-            raise ValueError(f"JacoBlocksEnv runs on the CPU only, got device={device!r}")
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        super().__init__(batch_size=torch.Size(batch_size), device="cpu")
+        super().__init__(batch_size=batch_size, device=device)
         self.mode = mode
         self.layout = layout or BlockLayout()
-        (b,) = batch_size
+        (b,) = self.batch_size
         self.robots: list[BlockStacker] = []
         try:
             for _ in range(b):
@@ -131,24 +122,10 @@ class JacoBlocksEnv(EnvBase):
         except BaseException:
             self._close_robots()
             raise
-        self._make_spec()
-        self.set_seeds(torch.arange(b) + (0 if seed is None else int(seed)))
-
-    # -- specs --------------------------------------------------------------------------
-    def _make_spec(self) -> None:
-        (b,) = self.batch_size
-        self.observation_spec = Composite(
-            observation=Categorical(NUM_STATES, shape=(b,), dtype=torch.int64),
-            stack=Categorical(NUM_STATES, shape=(b,), dtype=torch.int64),
-            action_mask=Binary(NUM_ACTIONS, shape=(b, NUM_ACTIONS), dtype=torch.bool),
-            failure=Binary(1, shape=(b, 1), dtype=torch.bool),
-            block_poses=Unbounded(shape=(b, NUM_ACTIONS, 7), dtype=torch.float32),
-            shape=(b,),
+        self._make_tabular_spec(
+            NUM_STATES, NUM_ACTIONS, block_poses=Unbounded(shape=(self.batch_size[0], NUM_ACTIONS, 7), dtype=torch.float32),
         )
-        self.state_spec = Composite(stack=Categorical(NUM_STATES, shape=(b,), dtype=torch.int64), shape=(b,))
-        self.action_spec = Categorical(NUM_ACTIONS, shape=(b,), dtype=torch.int64)
-        self.reward_spec = reward_spec(b)
-        self.done_spec = done_spec(b)
+        self.set_seeds(torch.arange(b) + (0 if seed is None else int(seed)))
 
     @property
     def num_states(self) -> int:
@@ -203,17 +180,6 @@ class JacoBlocksEnv(EnvBase):
             scratch.close()
         return {"block_poses": torch.from_numpy(poses)}
 
-    # -- seeding ------------------------------------------------------------------------
-    def set_seeds(self, seeds: torch.Tensor) -> None:
-        """Records run ``b``'s seed ``seeds[b]`` (the dynamics draw no random numbers)."""
-        seeds = torch.as_tensor(seeds, dtype=torch.int64).reshape(-1)
-        if seeds.numel() != self.batch_size[0]:
-            raise ValueError(f"need {self.batch_size[0]} seeds, got {seeds.numel()}")
-        self.seeds = seeds.clone()
-
-    def _set_seed(self, seed: int | None) -> None:
-        self.set_seeds(torch.arange(self.batch_size[0]) + (0 if seed is None else int(seed)))
-
     # -- dynamics -----------------------------------------------------------------------
     def _observe(self, failure: torch.Tensor, terminated: torch.Tensor, reward: torch.Tensor | None) -> TensorDictBase:
         (b,) = self.batch_size
@@ -229,20 +195,8 @@ class JacoBlocksEnv(EnvBase):
                 )
             state[i] = state_index(stack)
             mask[i] = torch.tensor(robot.unplaced())
-        out = {
-            "observation": state,
-            "stack": state.clone(),
-            "action_mask": mask,
-            "failure": failure,
-            "block_poses": torch.from_numpy(poses),
-            "done": terminated,
-            "terminated": terminated.clone(),
-            "truncated": torch.zeros(b, 1, dtype=torch.bool),
-        }
-        if reward is not None:
-            out["reward"] = reward
         self.action_spec.update_mask(mask.clone())  # so rand_action picks unplaced blocks only
-        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
+        return self._tabular_output(state, mask, failure, terminated, reward, block_poses=torch.from_numpy(poses))
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         (b,) = self.batch_size
@@ -261,12 +215,9 @@ class JacoBlocksEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         (b,) = self.batch_size
-        rows = None if tensordict is None else tensordict.get("_reset", None)
-        rows = torch.ones(b, dtype=torch.bool) if rows is None else rows.reshape(b)
-        if kwargs.get("set_state"):
-            if tensordict is None or "stack" not in tensordict.keys(include_nested=False):
-                raise KeyError("reset(set_state=True) needs a 'stack' entry to restore")
-            wanted = tensordict.get("stack").reshape(b).tolist()
+        rows, restore = self._reset_request(tensordict, bool(kwargs.get("set_state")))
+        if restore is not None:
+            wanted = restore.tolist()
             for i in rows.nonzero().flatten().tolist():  # check every row before changing any
                 if not 0 <= wanted[i] < NUM_STATES:
                     raise ValueError(f"JacoBlocksEnv: stack state {wanted[i]} of run {i} is not in 0..{NUM_STATES - 1}")
