@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import os
-import signal
 import sqlite3
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from tests._kill import kill_after, stored_runs
 
 RFRL = str(Path(sys.executable).parent / "rfrl")
 
@@ -70,20 +71,11 @@ def test_track_writes_offline_wandb_runs(table1) -> None:
 def test_killed_reproduction_resumes_without_loss_or_corruption(tmp_path: Path) -> None:
     store = tmp_path / "store.sqlite"
     cmd = [RFRL, "reproduce", "table2", "--seeds", "2", "--chunk", "2", "--store", str(store), "--out", str(tmp_path / "out")]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=_env(tmp_path), cwd=tmp_path)
-    batches = 0
-    assert proc.stdout is not None
-    for line in proc.stdout:  # 4 batches of maze-4x4, then 4 of maze-11x11
-        if " runs, " in line and "episodes each" in line:
-            batches += 1
-            if batches == 5:
-                break
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
+    # 4 batches of maze-4x4, then 4 of maze-11x11: kill it in the fifth
+    batches = kill_after(cmd, env=_env(tmp_path), cwd=tmp_path, count=5,
+                         marks=lambda line: " runs, " in line and "episodes each" in line)
     assert batches == 5, "the reproduction ended before it could be killed"
-    with sqlite3.connect(store) as db:
-        assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-        stored = db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    stored = stored_runs(store)
     assert 10 <= stored < 16  # 5 finished batches of 2 runs (a 6th may have committed), never all
     resumed = _reproduce(tmp_path, "table2", "--seeds", "2", "--chunk", "2")
     assert resumed.returncode == 0, resumed.stderr[-2000:]

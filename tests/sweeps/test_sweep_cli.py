@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import signal
 import sqlite3
 import subprocess
 import sys
@@ -12,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from rfrl.cli import main
+from tests._kill import kill_after, stored_runs
 
 RFRL = str(Path(sys.executable).parent / "rfrl")
 SWEEP = """\
@@ -81,20 +81,10 @@ def test_killed_sweep_resumes_without_loss_or_duplicates(tmp_path: Path) -> None
     (tmp_path / "sweep.yaml").write_text(text)
     store = tmp_path / "s.sqlite"
     cmd = [RFRL, "sweep", str(tmp_path / "sweep.yaml"), "--store", str(store), "--chunk", "2", "--no-track"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=_env(tmp_path), cwd=tmp_path)
-    batches = 0
-    assert proc.stdout is not None
-    for line in proc.stdout:  # 8 batches of 2 runs
-        if line.startswith("  batch "):
-            batches += 1
-            if batches == 3:
-                break
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
+    # 8 batches of 2 runs: kill it after the third
+    batches = kill_after(cmd, env=_env(tmp_path), cwd=tmp_path, count=3, marks=lambda line: line.startswith("  batch "))
     assert batches == 3, "the sweep ended before it could be killed"
-    with sqlite3.connect(store) as db:
-        assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-        stored = db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    stored = stored_runs(store)
     assert 6 <= stored < 16  # 3 committed batches (a 4th may have committed), never all
     resumed = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=300, env=_env(tmp_path), cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
