@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TypeVar
 
-__all__ = ["ReproduceArgs", "parse"]
+__all__ = ["ReproduceArgs", "parse", "parse_bool"]
 
 T = TypeVar("T")
 
@@ -36,7 +36,9 @@ class ReproduceArgs:
     """where W&B writes its run directories"""
 
 
-def _bool(text: str) -> bool:
+def parse_bool(text: str) -> bool:
+    """An argparse ``type`` for booleans: ``1/true/yes/on`` and ``0/false/no/off``, any case
+    (the forms a shell user and W&B's agent write)."""
     lowered = text.strip().lower()
     if lowered in ("1", "true", "yes", "on"):
         return True
@@ -54,7 +56,7 @@ def parse(cls: type[T], argv: Sequence[str] | None = None, *, description: str |
         flag = "--" + field.name.replace("_", "-")
         kind = hints[field.name]
         if kind is bool:
-            parser.add_argument(flag, nargs="?", const=True, default=field.default, type=_bool)
+            parser.add_argument(flag, nargs="?", const=True, default=field.default, type=parse_bool)
             continue
         base = next((a for a in typing.get_args(kind) if a is not type(None)), kind)
         parser.add_argument(flag, type=base, default=field.default, help=f"default {field.default!r}")

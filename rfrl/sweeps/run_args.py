@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rfrl.experiment import RunSpec
+from rfrl.reproduce.recipe import parse_bool
 
 __all__ = ["RUN_FIELDS", "RunArgs", "parse_args"]
 
@@ -116,15 +117,6 @@ class RunArgs:
 RUN_FIELDS: dict[str, Any] = typing.get_type_hints(RunArgs)
 
 
-def _bool(text: str) -> bool:
-    lowered = text.strip().lower()
-    if lowered in ("1", "true", "yes", "on"):
-        return True
-    if lowered in ("0", "false", "no", "off"):
-        return False
-    raise argparse.ArgumentTypeError(f"expected a boolean (True/False), got {text!r}")
-
-
 def _optional(kind: type) -> Any:
     def convert(text: str) -> Any:
         return None if text.strip() in ("None", "null", "") else kind(text)
@@ -151,7 +143,7 @@ def parse_args(cls: type[Any], argv: Sequence[str] | None = None, *, description
         kind = hints[field.name]
         default = field.default if field.default is not dataclasses.MISSING else None
         if kind is bool:
-            parser.add_argument(*flags, dest=field.name, nargs="?", const=True, default=default, type=_bool)
+            parser.add_argument(*flags, dest=field.name, nargs="?", const=True, default=default, type=parse_bool)
             continue
         args = [a for a in typing.get_args(kind) if a is not type(None)]
         convert = _optional(args[0]) if args else kind
