@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import torch
 
+from rfrl.learners.dqn_presets import BLOCKS_DQN, JACO_DQN
 from rfrl.learners.dqn_results import run_methods, write_section
 from rfrl.reproduce.recipe import parse
 
@@ -38,13 +39,12 @@ class Args:
     """episode budget of a run"""
     out: str = "docs/results"
     """where dqn.md goes"""
-    lr: float = 3e-3
+    lr: float = BLOCKS_DQN["lr"]
     """Adam learning rate"""
-    hidden: int = 64
+    hidden: int = BLOCKS_DQN["hidden"][0]
     """units of the hidden layer"""
-    resolution: float = 0.02
-    """jaco-blocks: the grid side (metres, and quaternion units) of the pose keys of A_d (0.02 puts the
-    block centres' heights 0.025 + 0.05 h a quarter cell from a border; 0.01 would put them on one)"""
+    resolution: float = JACO_DQN["resolution"]
+    """jaco-blocks: the grid side (metres, and quaternion units) of the pose keys of A_d"""
     threads: int = 1
     """torch intra-op threads (small matrices: 1 is fastest)"""
 
@@ -52,13 +52,11 @@ class Args:
 if __name__ == "__main__":
     args = parse(Args, description=__doc__)
     torch.set_num_threads(args.threads)
-    # -- the DQN's settings -----------------------------------------------------------------
-    options = {"lr": args.lr, "hidden": (args.hidden,), "minibatch": 32, "learning_starts": 200,
-               "target_update": 50, "zero_init": False, "features": "stack-order"}
-    if args.env == "jaco-blocks":  # continuous observations: poses in, A_d keyed on the poses
-        options |= {"features": "poses", "danger_key": "block_poses", "resolution": args.resolution}
-    elif args.env != "blocks":
+    # -- the DQN's settings (rfrl.learners.dqn_presets: "blocks", and "jaco" with the poses) ----------
+    if args.env not in ("blocks", "jaco-blocks"):
         raise SystemExit(f"--env must be blocks or jaco-blocks, got {args.env!r}")
+    preset = BLOCKS_DQN if args.env == "blocks" else {**JACO_DQN, "resolution": args.resolution}
+    options = {**preset, "lr": args.lr, "hidden": (args.hidden,)}
     # -- all four methods, every seed, one batch ----------------------------------------------
     records, wall = run_methods(args.env, seeds=args.seeds, episodes=args.episodes, max_total_steps=None,
                                 max_steps=50, gamma=0.9, epsilon=0.1, history_length=3, options=options)

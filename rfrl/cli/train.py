@@ -68,8 +68,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--gamma", type=_probability, default=0.9, help="discount (default 0.9)")
     p.add_argument("--learner", default="tabular-q", help="a registered learner: tabular-q (default), dqn, ... (rfrl plugins)")
     p.add_argument("--learner-options", default=None, metavar="JSON",
-                   help='keyword options of the learner, e.g. \'{"preset": "maze"}\' for dqn on a maze (the '
-                        'settings of docs/results/dqn.md), or \'{"features": "row-col", "lr": 0.01}\'')
+                   help='keyword options of the learner, over the env\'s own defaults for it (dqn: the preset '
+                        '"maze" on mazes, "blocks", "jaco"; docs/results/dqn.md), e.g. \'{"lr": 0.1}\' or '
+                        '\'{"preset": "maze", "hidden": [64]}\'')
     p.add_argument("--converge-k", type=_positive, default=5, help="consecutive greedy successes that define convergence")
     gym = p.add_argument_group("Gymnasium envs (gym:ENV_ID)")
     gym.add_argument("--env-kwargs", default=None, metavar="JSON", help='keyword arguments of gymnasium.make, e.g. \'{"is_slippery": false}\'')
@@ -129,6 +130,10 @@ def format_table(document: dict[str, Any]) -> str:
             lines.append("  ".join("-" * w for w in widths))
     lines.append(CONVERGENCE.format(k=cfg["converge_k"]))
     return "\n".join(lines)
+
+
+#: A maze layout file gets the built-in mazes' DQN settings.
+_LAYOUT_FILE_OPTIONS: dict[str, dict[str, Any]] = {"dqn": {"preset": "maze"}}
 
 
 def _json_object(text: str | None, flag: str) -> dict[str, Any] | None:
@@ -200,7 +205,10 @@ def run(args: argparse.Namespace) -> int:
         for m in methods
         for i in range(args.seeds)
     ]
-    learner_options = _json_object(args.learner_options, "--learner-options")
+    # the env's settings for this learner (a maze's DQN preset), under the user's options
+    defaults = getattr(factory, "default_learner_options", _LAYOUT_FILE_OPTIONS if factory is None else {})
+    learner_options = {**defaults.get(args.learner, {}), **(_json_object(args.learner_options, "--learner-options") or {})}
+    learner_options = learner_options or None
     load(LEARNER_GROUP, args.learner)  # a clear error for an unknown learner, before any env is built
     start = time.perf_counter()
     result = run_batch(

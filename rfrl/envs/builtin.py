@@ -31,3 +31,7 @@ maze_4x4.default_max_steps = 200  # type: ignore[attr-defined]  # Table 1's limi
 maze_11x11.default_max_steps = 1000  # type: ignore[attr-defined]  # Figure 7's largest
 blocks.default_max_steps = 50  # type: ignore[attr-defined]  # Tables 6-7
 blocks.default_alpha = 0.2  # type: ignore[attr-defined]  # the paper's block-stacking α
+# the DQN settings rfrl train uses on these envs unless --learner-options says otherwise
+maze_4x4.default_learner_options = {"dqn": {"preset": "maze"}}  # type: ignore[attr-defined]
+maze_11x11.default_learner_options = {"dqn": {"preset": "maze"}}  # type: ignore[attr-defined]
+blocks.default_learner_options = {"dqn": {"preset": "blocks"}}  # type: ignore[attr-defined]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["MAZE_DQN", "MAZE_DQN_GAMMA", "PRESETS", "expand_preset"]
+__all__ = ["BLOCKS_DQN", "JACO_DQN", "MAZE_DQN", "MAZE_DQN_GAMMA", "PRESETS", "expand_preset"]
 
 #: DQN on a maze's one-hot cell (``learner_options`` of :func:`rfrl.experiment.build_batch`):
 #: a linear Q-network without biases (a table learned by DQN: no state's update moves another
@@ -30,9 +30,28 @@ MAZE_DQN: dict[str, Any] = {
 #: The discount of the maze DQN runs: the paper's (and the tabular runs') 0.9.
 MAZE_DQN_GAMMA = 0.9
 
+#: DQN on block stacking's stack order (``recipes/dqn_blocks.py``): one hidden layer of 64,
+#: Adam 3e-3, minibatches of 32 with the newest transition, a target copy every 50 updates,
+#: random initial weights (with a zero start every standing stack's Q-values stay tied, and the
+#: block env's check fails on ties).
+BLOCKS_DQN: dict[str, Any] = {
+    "features": "stack-order",
+    "hidden": (64,),
+    "lr": 3e-3,
+    "minibatch": 32,
+    "learning_starts": 200,
+    "target_update": 50,
+    "zero_init": False,
+}
+
+#: :data:`BLOCKS_DQN` on the JACO arm's continuous observations: the four blocks' poses in,
+#: A_d keyed on the poses on a 0.02 grid (the block centres' heights 0.025 + 0.05 h then lie a
+#: quarter cell from a border; 0.01 would put them on one).
+JACO_DQN: dict[str, Any] = {**BLOCKS_DQN, "features": "poses", "danger_key": "block_poses", "resolution": 0.02}
+
 #: Presets by name: ``learner_options={"preset": "maze", ...}`` (or ``rfrl train ... --learner dqn
 #: --learner-options '{"preset": "maze"}'``) starts from these options; keys given beside it win.
-PRESETS: dict[str, dict[str, Any]] = {"maze": MAZE_DQN}
+PRESETS: dict[str, dict[str, Any]] = {"maze": MAZE_DQN, "blocks": BLOCKS_DQN, "jaco": JACO_DQN}
 
 
 def expand_preset(options: dict[str, Any]) -> dict[str, Any]:

@@ -52,7 +52,7 @@ INVOCATIONS: dict[str, list[str]] = {
         "--seeds", "2", "--episodes", "5", "--json",
     ],
     "dqn_preset": [
-        "train", "maze-11x11", "--learner", "dqn", "--learner-options", '{{"preset": "maze"}}', "--method", "rfrl",
+        "train", "maze-11x11", "--learner", "dqn", "--method", "rfrl",  # the env's default: the maze preset
         "--seeds", "2", "--episodes", "60", "--max-steps", "1000", "--json",
     ],
     "bad_preset": ["train", "maze-4x4", "--learner", "dqn", "--learner-options", '{{"preset": "mze"}}', "--episodes", "2"],
@@ -235,7 +235,8 @@ def test_dqn_learner(procs) -> None:
     proc = result(procs, "dqn")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
-    assert doc["config"]["learner"] == "dqn" and doc["config"]["learner_options"] == {"features": "row-col"}
+    assert doc["config"]["learner"] == "dqn"
+    assert doc["config"]["learner_options"] == {"preset": "maze", "features": "row-col"}  # over the env's default
     runs = doc["methods"]["rfrl"]["runs"]
     assert len(runs) == 2 and all(r["budget_recoveries"] == r["budget_failures"] for r in runs)
     assert all(r["budget_episodes"] == 5 for r in runs)
@@ -244,7 +245,9 @@ def test_dqn_learner(procs) -> None:
 def test_dqn_maze_preset_reaches_the_shortest_path_with_no_reset(procs) -> None:
     proc = result(procs, "dqn_preset")
     assert proc.returncode == 0, proc.stderr
-    runs = json.loads(proc.stdout)["methods"]["rfrl"]["runs"]
+    doc = json.loads(proc.stdout)
+    assert doc["config"]["learner_options"] == {"preset": "maze"}
+    runs = doc["methods"]["rfrl"]["runs"]
     assert len(runs) == 2 and all(r["converged"] and r["resets"] == 0 for r in runs)
 
 

@@ -20,3 +20,4 @@ def jaco_blocks(**kwargs: Any) -> JacoBlocksEnv:
 
 jaco_blocks.default_max_steps = 50  # type: ignore[attr-defined]  # Table 6's episode limit
 jaco_blocks.default_alpha = 0.2  # type: ignore[attr-defined]  # the paper's α for block stacking
+jaco_blocks.default_learner_options = {"dqn": {"preset": "jaco"}}  # type: ignore[attr-defined]  # poses in
