@@ -58,7 +58,7 @@ if __name__ == "__main__":
     preset = BLOCKS_DQN if args.env == "blocks" else {**JACO_DQN, "resolution": args.resolution}
     options = {**preset, "lr": args.lr, "hidden": (args.hidden,)}
     # -- all four methods, every seed, one batch ----------------------------------------------
-    records, wall = run_methods(args.env, seeds=args.seeds, episodes=args.episodes, max_total_steps=None,
+    runs = run_methods(args.env, seeds=args.seeds, episodes=args.episodes, max_total_steps=None,
                                 max_steps=50, gamma=0.9, epsilon=0.1, history_length=3, options=options)
     # -- the table ----------------------------------------------------------------------------
     inputs = ("stack-order features" if args.env == "blocks" else
@@ -67,4 +67,4 @@ if __name__ == "__main__":
     settings = (f"{args.env}: N = 3, 50 steps an episode, ε 0.1, γ 0.9, {args.episodes} episodes a run; DQN: {inputs}, "
                 f"one hidden layer of {args.hidden}, Adam {args.lr}, minibatch 32 (the newest transition in it), "
                 "target copy every 50 updates")
-    print(f"wrote {write_section(f'{args.out}/dqn.md', args.env, records, settings=settings, wall=wall)}")
+    print(f"wrote {write_section(f'{args.out}/dqn.md', args.env, runs, settings=settings)}")

@@ -59,7 +59,7 @@ if __name__ == "__main__":
     options = {**MAZE_DQN, "optimizer": args.optimizer, "lr": args.lr, "minibatch": args.minibatch,
                "hidden": (args.hidden,) if args.hidden else (), "bias": args.bias, "features": args.features}
     # -- all four methods, every seed, one batch ----------------------------------------------
-    records, wall = run_methods("maze-11x11", seeds=args.seeds, episodes=args.episodes, max_total_steps=args.steps,
+    runs = run_methods("maze-11x11", seeds=args.seeds, episodes=args.episodes, max_total_steps=args.steps,
                                 max_steps=1000, gamma=args.gamma, epsilon=0.1, history_length=3, options=options)
     # -- the table ----------------------------------------------------------------------------
     network = f"one hidden layer of {args.hidden}" if args.hidden else "a linear network"
@@ -68,4 +68,4 @@ if __name__ == "__main__":
                 f"{'with' if args.bias else 'no'} biases, {args.optimizer.upper() if args.optimizer == 'sgd' else 'Adam'} "
                 f"{args.lr} on the squared TD error, minibatch {args.minibatch} (the newest transition in it), "
                 "an update every step, target copied every update")
-    print(f"wrote {write_section(f'{args.out}/dqn.md', 'maze-11x11', records, settings=settings, wall=wall)}")
+    print(f"wrote {write_section(f'{args.out}/dqn.md', 'maze-11x11', runs, settings=settings)}")
