@@ -123,7 +123,7 @@ class JacoBlocksEnv(TabularEnv):
             self._close_robots()
             raise
         self._make_tabular_spec(
-            NUM_STATES, NUM_ACTIONS, block_poses=Unbounded(shape=(self.batch_size[0], NUM_ACTIONS, 7), dtype=torch.float32),
+            NUM_STATES, NUM_ACTIONS, block_poses=Unbounded(shape=(b, NUM_ACTIONS, 7), dtype=torch.float32),
         )
         self.set_seeds(torch.arange(b) + (0 if seed is None else int(seed)))
 
@@ -164,8 +164,8 @@ class JacoBlocksEnv(TabularEnv):
         from this table: the greedy action of stack ``s`` is the network's on these poses. Each
         standing stack is built once in a scratch simulation, as fast mode builds it (the
         same poses to about 1e-6); a stack that cannot stand is never a state the robot is in,
-        and its row holds the empty table's poses. Fast mode only: the arm's own placements
-        (full mode) land blocks millimetres apart from run to run.
+        and its row holds the empty table's poses. Fast mode only: in full mode the arm places
+        the blocks itself, and the poses its placements reach are not tabulated.
         """
         if self.mode != "fast":
             raise NotImplementedError("state_observations: the poses of every stack are known in fast mode only")
