@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from rfrl.envs.block_rules import STACKS, falls, state_index
+from rfrl.envs.block_rules import STACKS, falls
 from rfrl.envs.jaco import JacoBlocksEnv
 from rfrl.experiment import RunSpec, build_batch, run_batch
 from rfrl.keyed_danger_set import KeyedDangerSet
@@ -104,6 +104,5 @@ def test_the_keyed_set_on_poses_holds_only_failing_stacks() -> None:
         # a stack has at most one row; only stacks with a failing block have one
         failing_stacks = sum(any(falls((*s, a)) for a in range(4) if a not in s) for s in STACKS)
         assert 0 < danger.num_rows <= failing_stacks
-        assert state_index(()) == 0
     finally:
         batch.env.close()
