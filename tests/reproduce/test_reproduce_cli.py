@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sqlite3
 import subprocess
 import sys
@@ -10,24 +9,13 @@ from pathlib import Path
 
 import pytest
 
-from tests._kill import kill_after, stored_runs
-
-RFRL = str(Path(sys.executable).parent / "rfrl")
-
-
-def _env(tmp_path: Path) -> dict[str, str]:
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    env.pop("WANDB_API_KEY", None)
-    env.pop("WANDB_MODE", None)
-    for var in ("WANDB_DATA_DIR", "WANDB_CACHE_DIR", "WANDB_CONFIG_DIR"):
-        env[var] = str(tmp_path / var.lower())
-    return env
+from tests._cli_process import RFRL, kill_after, offline_env, stored_runs
 
 
 def _reproduce(tmp_path: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run(
         [RFRL, "reproduce", *args, "--store", str(tmp_path / "store.sqlite"), "--out", str(tmp_path / "out")],
-        capture_output=True, text=True, timeout=timeout, env=_env(tmp_path), cwd=tmp_path, check=False,
+        capture_output=True, text=True, timeout=timeout, env=offline_env(tmp_path), cwd=tmp_path, check=False,
     )
 
 
@@ -72,7 +60,7 @@ def test_killed_reproduction_resumes_without_loss_or_corruption(tmp_path: Path) 
     store = tmp_path / "store.sqlite"
     cmd = [RFRL, "reproduce", "table2", "--seeds", "2", "--chunk", "2", "--store", str(store), "--out", str(tmp_path / "out")]
     # 4 batches of maze-4x4, then 4 of maze-11x11: kill it in the fifth
-    batches = kill_after(cmd, env=_env(tmp_path), cwd=tmp_path, count=5,
+    batches = kill_after(cmd, env=offline_env(tmp_path), cwd=tmp_path, count=5,
                          marks=lambda line: " runs, " in line and "episodes each" in line)
     assert batches == 5, "the reproduction ended before it could be killed"
     stored = stored_runs(store)
@@ -93,7 +81,7 @@ def test_bad_arguments_are_clear_errors(tmp_path: Path) -> None:
     (tmp_path / "notadb.sqlite").write_text("hello")
     proc = subprocess.run(
         [RFRL, "reproduce", "table1", "--seeds", "2", "--store", str(tmp_path / "notadb.sqlite")],
-        capture_output=True, text=True, env=_env(tmp_path), cwd=tmp_path, timeout=120, check=False,
+        capture_output=True, text=True, env=offline_env(tmp_path), cwd=tmp_path, timeout=120, check=False,
     )
     assert proc.returncode == 2 and "not an rfrl results store" in proc.stderr
     assert "Traceback" not in proc.stderr

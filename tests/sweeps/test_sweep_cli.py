@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sqlite3
 import subprocess
 import sys
@@ -11,9 +10,8 @@ from pathlib import Path
 import pytest
 
 from rfrl.cli import main
-from tests._kill import kill_after, stored_runs
+from tests._cli_process import RFRL, kill_after, offline_env, stored_runs
 
-RFRL = str(Path(sys.executable).parent / "rfrl")
 SWEEP = """\
 name: cli
 method: grid
@@ -27,20 +25,11 @@ parameters:
 """
 
 
-def _env(tmp_path: Path) -> dict[str, str]:
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    env.pop("WANDB_API_KEY", None)
-    env.pop("WANDB_MODE", None)
-    for var in ("WANDB_DATA_DIR", "WANDB_CACHE_DIR", "WANDB_CONFIG_DIR"):
-        env[var] = str(tmp_path / var.lower())
-    return env
-
-
 def _sweep(tmp_path: Path, *args: str, text: str = SWEEP) -> subprocess.CompletedProcess:
     (tmp_path / "sweep.yaml").write_text(text)
     return subprocess.run(
         [RFRL, "sweep", str(tmp_path / "sweep.yaml"), "--store", str(tmp_path / "s.sqlite"), *args],
-        check=False, capture_output=True, text=True, timeout=300, env=_env(tmp_path), cwd=tmp_path,
+        check=False, capture_output=True, text=True, timeout=300, env=offline_env(tmp_path), cwd=tmp_path,
     )
 
 
@@ -64,7 +53,7 @@ def test_runs_are_stored_and_tracked_offline(tracked) -> None:
 
 def test_rerun_computes_and_tracks_nothing(tracked, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
     tmp, _ = tracked
-    for name, value in _env(tmp).items():
+    for name, value in offline_env(tmp).items():
         if name.startswith("WANDB_"):
             monkeypatch.setenv(name, value)
     monkeypatch.delenv("WANDB_MODE", raising=False)
@@ -82,11 +71,11 @@ def test_killed_sweep_resumes_without_loss_or_duplicates(tmp_path: Path) -> None
     store = tmp_path / "s.sqlite"
     cmd = [RFRL, "sweep", str(tmp_path / "sweep.yaml"), "--store", str(store), "--chunk", "2", "--no-track"]
     # 8 batches of 2 runs: kill it after the third
-    batches = kill_after(cmd, env=_env(tmp_path), cwd=tmp_path, count=3, marks=lambda line: line.startswith("  batch "))
+    batches = kill_after(cmd, env=offline_env(tmp_path), cwd=tmp_path, count=3, marks=lambda line: line.startswith("  batch "))
     assert batches == 3, "the sweep ended before it could be killed"
     stored = stored_runs(store)
     assert 6 <= stored < 16  # 3 committed batches (a 4th may have committed), never all
-    resumed = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=300, env=_env(tmp_path), cwd=tmp_path)
+    resumed = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=300, env=offline_env(tmp_path), cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert f"{16 - stored} of 16 runs to compute" in resumed.stdout
     with sqlite3.connect(store) as db:

@@ -1,12 +1,29 @@
-"""Kill -9 a real rfrl subprocess mid-run, then read what its SQLite store kept (for the resume tests)."""
+"""For tests that run the real ``rfrl`` console script: its path, an environment with W&B kept
+to the test's folder, and kill -9 mid-run with a look at what the SQLite store kept."""
 
 from __future__ import annotations
 
+import os
 import signal
 import sqlite3
 import subprocess
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+
+#: The console script of the Python running the tests.
+RFRL = str(Path(sys.executable).parent / "rfrl")
+
+
+def offline_env(tmp_path: Path) -> dict[str, str]:
+    """The process environment with unbuffered output, no W&B key or mode from the user, and
+    W&B's data, cache and config directories inside ``tmp_path``."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env.pop("WANDB_API_KEY", None)
+    env.pop("WANDB_MODE", None)
+    for var in ("WANDB_DATA_DIR", "WANDB_CACHE_DIR", "WANDB_CONFIG_DIR"):
+        env[var] = str(tmp_path / var.lower())
+    return env
 
 
 def kill_after(cmd: Sequence[str], *, env: dict[str, str], cwd: Path, marks: Callable[[str], bool], count: int) -> int:
