@@ -30,7 +30,7 @@ from rfrl.learners.tabular_q import TabularQ, _act, _update
 from rfrl.recovery_target import recover_in_place
 from rfrl.state_history import KEY, VALID, _advance, _write
 from rfrl.training.convergence import GreedyPathCheck, _refresh, _walk
-from rfrl.training.loop import CURVE_FIELDS, TrainResult, _end_episodes, _records
+from rfrl.training.loop import CURVE_FIELDS, TrainResult, _check_budget, _end_episodes, _records
 from rfrl.transforms import FailurePrevention, MultiStateRecovery, ResetCounter
 from rfrl.transforms.failure_prevention import _narrow
 from rfrl.transforms.reset_counter import _count
@@ -324,12 +324,7 @@ def train_fused(
         ValueError: a bad budget, or a batch the fused loop does not run
             (:func:`fused_unsupported_reason` says why; use :func:`~rfrl.training.train`).
     """
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    if converge_k < 1:
-        raise ValueError(f"converge_k must be >= 1, got {converge_k}")
-    if max_total_steps is not None and max_total_steps < 1:
-        raise ValueError(f"max_total_steps must be >= 1, got {max_total_steps}")
+    _check_budget(episodes, converge_k, max_total_steps)
     if convergence is None:
         raise ValueError("the fused loop needs a GreedyPathCheck (convergence=None runs through train())")
     reason = fused_unsupported_reason(env, learner, convergence, counter)

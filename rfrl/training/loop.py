@@ -102,6 +102,16 @@ class TrainResult:
     state: LoopState | None = None
 
 
+def _check_budget(episodes: int, converge_k: int, max_total_steps: int | None) -> None:
+    """The budget checks every training loop makes (the pipeline's and the fused one)."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if converge_k < 1:
+        raise ValueError(f"converge_k must be >= 1, got {converge_k}")
+    if max_total_steps is not None and max_total_steps < 1:
+        raise ValueError(f"max_total_steps must be >= 1, got {max_total_steps}")
+
+
 def _records(curves: torch.Tensor, converged_at: torch.Tensor, completed: torch.Tensor) -> list[dict[str, Any]]:
     idx = {name: i for i, name in enumerate(CURVE_FIELDS)}
     out = []
@@ -176,12 +186,7 @@ def train(
         resume: a :class:`LoopState` to continue from (the env and learner restored to the
             same moment, see :mod:`rfrl.learners.dqn_checkpoint`).
     """
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    if converge_k < 1:
-        raise ValueError(f"converge_k must be >= 1, got {converge_k}")
-    if max_total_steps is not None and max_total_steps < 1:
-        raise ValueError(f"max_total_steps must be >= 1, got {max_total_steps}")
+    _check_budget(episodes, converge_k, max_total_steps)
     (b,) = env.batch_size
     make_collector = getattr(learner, "make_collector", None)
     approximate = bool(getattr(learner, "approximate", False))
